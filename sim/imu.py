@@ -33,22 +33,49 @@ per function of :func:`simulate_imu`:
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy import signal
 
 from estimation.conventions import Q_BS_NOMINAL, quat_from_rotvec, quat_mul, quat_to_mat
 from estimation.errors import InputError
 from estimation.sensor_model import CalibrationModel
 from estimation.types import RAW_FLAGS_DTYPE, ImuRawSeries, ImuSeries, SampleFlag, TruthSeries
 
-from .imu_chain import ChipDraws, ChipOutput, ReadTiming, accel_spec, gyro_spec, run_chip
-from .imu_mag import MagOutput, die_temperature, run_mag, temperature_reading
+from .imu_chain import (
+    ChipDraws,
+    ChipGrid,
+    ChipOutput,
+    ChipPlan,
+    ChipSpec,
+    ReadTiming,
+    accel_spec,
+    chip_filter,
+    chip_values,
+    filter_start,
+    gyro_spec,
+    interp,
+    physics_rate_hz,
+    plan_chip,
+    rows_times,
+)
+from .imu_mag import MagOutput, MagPlan, die_temperature, plan_mag, run_mag, temperature_reading
 from .imu_params import ImuParams
 
-__all__ = ["ImuErrorState", "ImuSimResult", "chip_settings", "simulate_imu"]
+__all__ = [
+    "ImuErrorState",
+    "ImuPlan",
+    "ImuSimResult",
+    "assemble",
+    "chip_outputs",
+    "chip_settings",
+    "plan_imu",
+    "simulate_imu",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -200,31 +227,141 @@ def _mounting(params: ImuParams, z_mount: FloatArray) -> FloatArray:
     return quat_from_rotvec(rotvec)
 
 
-# ------------------------------------------------------------------------ 4. gyro and accel
-def _gyro_and_accel(
-    truth: TruthSeries,
-    params: ImuParams,
-    draws: _Draws,
-    timing: ReadTiming,
-    q_sn_sa: FloatArray,
-) -> tuple[ChipOutput, ChipOutput]:
-    """Both chips through the one chain (:func:`sim.imu_chain.run_chip`), in their real axes;
-    the gyro adds its temperature-dependent bias."""
-    # One constant rotation for every row: v_sa = R_sn_saᵀ · v_sn, i.e. rows @ R_sn_sa.
-    r_sn_sa = quat_to_mat(q_sn_sa)
+# ----------------------------------------------------------------- the truth-independent plan
+@dataclass(frozen=True)
+class ImuPlan:
+    """Everything of a run that depends on the truth's times but not on its values: the
+    draws, the read times, the mounting, each chip's samples, errors and noise, the
+    temperature, the drops. :func:`simulate_imu` makes it from a recorded truth; the in-loop
+    IMU (:mod:`sim.imu_stream`) from the times the physics will record, before it runs.
 
-    def temp_bias(t_chip: FloatArray) -> FloatArray:
+    Attributes:
+        params: the parameters.
+        t_s: (M,) truth times, s.
+        fs_hz: the physics rate the chip filters are designed at, Hz.
+        draws: every random number (stage 1).
+        t_read: (N,) true read times; ``timing`` what each read can see (stage 2).
+        q_sn_sa: (4,) mounting error; ``r_sn_sa`` its matrix (stage 3).
+        gyro, accel: the chips' plans (stage 4); ``mag`` the magnetometer's or None.
+        hard_T, soft: magnetometer iron errors (identity/zero when off).
+        temp_true: (N,) die temperature at each read, °C; ``temp`` the reading (°C, counts).
+        dropped: (N,) reads that return nothing (drops and reads before a chip's first
+            sample).
+        t_report: (N,) the stamps the driver reports, s.
+    """
+
+    params: ImuParams
+    t_s: FloatArray
+    fs_hz: float
+    draws: _Draws
+    t_read: FloatArray
+    timing: ReadTiming
+    q_sn_sa: FloatArray
+    r_sn_sa: FloatArray
+    gyro: ChipPlan
+    accel: ChipPlan
+    mag: MagPlan | None
+    hard_T: FloatArray
+    soft: FloatArray
+    temp_true: FloatArray
+    temp: tuple[FloatArray, NDArray[np.int16]]
+    dropped: NDArray[np.bool_]
+    t_report: FloatArray
+
+
+def _temperature_bias(params: ImuParams, t0: float) -> Callable[[FloatArray], FloatArray] | None:
+    """The gyro's temperature-dependent bias at chip sample times, or None when off."""
+    if not params.on("temperature"):
+        return None
+
+    def bias(t_chip: FloatArray) -> FloatArray:
         g = params.gyro
-        temp_chip = die_temperature(params, timing.t0, t_chip)
+        temp_chip = die_temperature(params, t0, t_chip)
         return np.outer(temp_chip - g.temp_ref_C, g.temp_coeff_rad_s_per_C)
 
-    extra = temp_bias if params.on("temperature") else None
-    gyro_s = truth.imu_gyro_s_rad_s @ r_sn_sa
-    gyro = run_chip(gyro_spec(params), draws.gyro, truth.t_s, gyro_s, timing, params, extra)
-    del gyro_s  # physics-rate (N, 3): not held while the accelerometer's chain runs
-    accel_s = truth.imu_specific_force_s_mps2 @ r_sn_sa
-    accel = run_chip(accel_spec(params), draws.accel, truth.t_s, accel_s, timing, params)
-    return gyro, accel
+    return bias
+
+
+def plan_imu(t_s: FloatArray, params: ImuParams, rng: np.random.Generator) -> ImuPlan:
+    """The run's :class:`ImuPlan` for truth times ``t_s`` (stages 1-3, the truth-independent
+    half of 4-6), drawing from ``rng`` in the documented order.
+
+    Raises:
+        InputError: if the times are too short or not increasing.
+    """
+    t = np.asarray(t_s, dtype=np.float64)
+    n = _read_count(t, params)
+    draws = _draw(rng, n)
+    t_read, timing = _read_timing(t, n, params, draws.jitter)
+    q_sn_sa = _mounting(params, draws.mount)
+    gyro = plan_chip(
+        gyro_spec(params), draws.gyro, timing, params, _temperature_bias(params, timing.t0)
+    )
+    accel = plan_chip(accel_spec(params), draws.accel, timing, params)
+    mag = plan_mag(timing, draws.mag_phase, draws.mag_gen, params) if params.with_mag else None
+    hard = np.asarray(params.mag.hard_iron_T) if params.on("hard_iron") else np.zeros(3)
+    soft = np.asarray(params.mag.soft_iron) if params.on("soft_iron") else np.eye(3)
+    temp_true = die_temperature(params, timing.t0, gyro.grid.t_s)[gyro.grid.index]
+    temp = temperature_reading(params, temp_true, draws.temp)
+    dropped = (draws.drop < params.drop_probability) if params.on("drops") else np.zeros(n, bool)
+    # A read before the gyro's or accel's first sample has nothing to return: missing.
+    dropped = dropped | gyro.grid.early | accel.grid.early
+    t_report = t_read + (params.time_offset_s if params.on("time_offset") else 0.0)
+    return ImuPlan(
+        params=params,
+        t_s=t,
+        fs_hz=physics_rate_hz(t),
+        draws=draws,
+        t_read=t_read,
+        timing=timing,
+        q_sn_sa=q_sn_sa,
+        r_sn_sa=quat_to_mat(q_sn_sa),
+        gyro=gyro,
+        accel=accel,
+        mag=mag,
+        hard_T=hard,
+        soft=soft,
+        temp_true=temp_true,
+        temp=temp,
+        dropped=dropped,
+        t_report=t_report,
+    )
+
+
+# ------------------------------------------------------------------------ 4. gyro and accel
+def chip_outputs(
+    plan: ImuPlan, gyro_true_at: FloatArray, accel_true_at: FloatArray
+) -> tuple[ChipOutput, ChipOutput]:
+    """Both chips' outputs from the true signals at their samples (real chip axes)."""
+    out = []
+    for spec, cp, true_at in (
+        (gyro_spec(plan.params), plan.gyro, gyro_true_at),
+        (accel_spec(plan.params), plan.accel, accel_true_at),
+    ):
+        si, counts, sat = chip_values(spec, cp, true_at, slice(None), plan.params)
+        out.append(ChipOutput(cp.grid, true_at, cp.calibration, cp.bias_t, si, counts, sat))
+    return out[0], out[1]
+
+
+def _true_at_chip(plan: ImuPlan, spec: ChipSpec, grid: ChipGrid, true_sn: FloatArray) -> FloatArray:
+    """One chip's true signal at its samples: the truth (nominal sensor frame) rotated into
+    the chip's real axes (``v_sa = R_sn_saᵀ v_sn``, i.e. rows times ``R_sn_sa``), through the
+    chip's low-pass, interpolated at its sample times."""
+    x = rows_times(true_sn, plan.r_sn_sa)
+    sos = chip_filter(spec, plan.fs_hz, plan.params)
+    if sos is not None:
+        x = signal.sosfilt(sos, x, axis=0, zi=filter_start(sos, x[0]))[0]
+    return interp(plan.t_s, x, grid.t_s)
+
+
+def _gyro_and_accel(truth: TruthSeries, plan: ImuPlan) -> tuple[ChipOutput, ChipOutput]:
+    """Both chips through the one chain (:mod:`sim.imu_chain`), in their real axes."""
+    params = plan.params
+    gyro_at = _true_at_chip(plan, gyro_spec(params), plan.gyro.grid, truth.imu_gyro_s_rad_s)
+    accel_at = _true_at_chip(
+        plan, accel_spec(params), plan.accel.grid, truth.imu_specific_force_s_mps2
+    )
+    return chip_outputs(plan, gyro_at, accel_at)
 
 
 # ------------------------------------------------------------------------- 6. reads, flags
@@ -337,6 +474,26 @@ def _error_state(
     )
 
 
+def assemble(
+    plan: ImuPlan, gyro: ChipOutput, accel: ChipOutput, mag: MagOutput | None
+) -> ImuSimResult:
+    """Stage 6 and the error state from the chips' outputs over the whole run."""
+    imu, raw = _series(plan.params, plan.t_report, gyro, accel, mag, plan.temp, plan.dropped)
+    state = _error_state(
+        plan.params,
+        plan.t_s,
+        plan.t_read,
+        plan.q_sn_sa,
+        gyro,
+        accel,
+        (plan.hard_T, plan.soft),
+        plan.temp_true,
+        plan.dropped,
+        plan.draws,
+    )
+    return ImuSimResult(imu, raw, state)
+
+
 def simulate_imu(truth: TruthSeries, params: ImuParams, rng: np.random.Generator) -> ImuSimResult:
     """Simulate what the RM-G146 driver would have returned during ``truth``.
 
@@ -355,34 +512,17 @@ def simulate_imu(truth: TruthSeries, params: ImuParams, rng: np.random.Generator
     Raises:
         InputError: if the truth is too short or not increasing in time.
     """
-    t = np.asarray(truth.t_s, dtype=np.float64)
-    n = _read_count(t, params)
-    draws = _draw(rng, n)
-    t_read, timing = _read_timing(t, n, params, draws.jitter)
-    q_sn_sa = _mounting(params, draws.mount)
-    gyro, accel = _gyro_and_accel(truth, params, draws, timing, q_sn_sa)
-    hard = np.asarray(params.mag.hard_iron_T) if params.on("hard_iron") else np.zeros(3)
-    soft = np.asarray(params.mag.soft_iron) if params.on("soft_iron") else np.eye(3)
+    plan = plan_imu(np.asarray(truth.t_s, dtype=np.float64), params, rng)
+    gyro, accel = _gyro_and_accel(truth, plan)
     mag = None
-    if params.with_mag:
+    if plan.mag is not None:
+        q_sn_sa = plan.q_sn_sa
         mag = run_mag(
-            t,
+            plan.t_s,
             lambda rows: quat_mul(truth.q_ws[rows], q_sn_sa),
-            timing,
-            draws.mag_phase,
-            draws.mag_gen,
+            plan.mag,
             params,
-            hard,
-            soft,
+            plan.hard_T,
+            plan.soft,
         )
-    temp_true = die_temperature(params, timing.t0, gyro.grid.t_s)[gyro.grid.index]
-    temp = temperature_reading(params, temp_true, draws.temp)
-    dropped = (draws.drop < params.drop_probability) if params.on("drops") else np.zeros(n, bool)
-    # A read before the gyro's or accel's first sample has nothing to return: missing.
-    dropped = dropped | gyro.grid.early | accel.grid.early
-    t_report = t_read + (params.time_offset_s if params.on("time_offset") else 0.0)
-    imu, raw = _series(params, t_report, gyro, accel, mag, temp, dropped)
-    state = _error_state(
-        params, t, t_read, q_sn_sa, gyro, accel, (hard, soft), temp_true, dropped, draws
-    )
-    return ImuSimResult(imu, raw, state)
+    return assemble(plan, gyro, accel, mag)

@@ -23,7 +23,7 @@ from scipy import signal
 
 from estimation.chips import mpu3050
 from estimation.chips.lsm303 import LSM303DLH_ACCEL
-from estimation.sensor_model import CalibrationModel, invert_calibration
+from estimation.sensor_model import CalibrationModel
 
 from .imu_params import ImuParams
 
@@ -37,6 +37,13 @@ __all__ = [
     "chip_grid",
     "gyro_spec",
     "interp",
+    "ChipPlan",
+    "chip_filter",
+    "chip_values",
+    "filter_start",
+    "physics_rate_hz",
+    "plan_chip",
+    "rows_times",
     "run_chip",
 ]
 
@@ -90,20 +97,6 @@ def _chip_filter(cutoff_hz: float, fs_hz: float) -> tuple[FloatArray, FloatArray
     """Second-order sections and unit initial state of a chip's 2nd-order Butterworth."""
     sos = signal.butter(2, cutoff_hz, btype="low", fs=fs_hz, output="sos")
     return sos, signal.sosfilt_zi(sos)
-
-
-def _lowpass(x: FloatArray, cutoff_hz: float, fs_hz: float) -> FloatArray:
-    """The chip's own filter (a model of the chip, causal like the silicon): 2nd-order
-    Butterworth along axis 0 started at steady state on the first row; none when the cut-off
-    is above 0.45 × the physics rate. (The analysis low-pass of the project is
-    :func:`estimation.signal.butter_lowpass`; this one is cached because a run designs it
-    twice and the design costs as much as the rest of the IMU model on a short run.)"""
-    if cutoff_hz >= 0.45 * fs_hz:
-        return x
-    sos, zi0 = _chip_filter(float(cutoff_hz), round(float(fs_hz), 6))
-    zi = zi0[:, :, None] * x[0][None, None, :]
-    y, _ = signal.sosfilt(sos, x, axis=0, zi=zi)
-    return y
 
 
 def _gauss_markov(w: FloatArray, sigma: float, tau_s: float, dt_s: float) -> FloatArray:
@@ -305,6 +298,89 @@ class ReadTiming:
     aligned: bool
 
 
+class ChipPlan(NamedTuple):
+    """What a chip does that does not depend on the truth's values, only on the read times and
+    the draws (:func:`plan_chip`): the in-loop IMU (:mod:`sim.imu_stream`) makes it before
+    the physics runs and the offline chain from the recorded truth; the same numbers."""
+
+    grid: ChipGrid
+    calibration: CalibrationModel  # constant error, as the model that removes it
+    raw_matrix: FloatArray  # (3, 3) true → raw: ``(M · diag(s))⁻¹``
+    bias_t: FloatArray  # (K, 3) time-varying bias (with the gyro's temperature term)
+    noise: FloatArray | None  # (K, 3) white noise, or None when off
+
+
+def rows_times(x: FloatArray, m: FloatArray) -> FloatArray:
+    """``x @ m`` for (N, 3) rows and a (3, 3) matrix, element by element.
+
+    A BLAS product's rounding depends on how many rows it is given, so the in-loop IMU (a few
+    rows at a time) and the offline chain (all rows) would differ in the last bit; this sum of
+    three scaled columns gives every row the same operations whatever N is.
+    """
+    return x[:, 0:1] * m[0] + x[:, 1:2] * m[1] + x[:, 2:3] * m[2]
+
+
+def plan_chip(
+    spec: ChipSpec,
+    draws: ChipDraws,
+    timing: ReadTiming,
+    params: ImuParams,
+    extra_bias: Callable[[FloatArray], FloatArray] | None = None,
+) -> ChipPlan:
+    """The truth-independent part of the chain: chip sample times, constant and time-varying
+    errors, noise.
+
+    Args:
+        spec: the chip; ``draws`` its random numbers; ``timing`` the driver's reads;
+            ``params`` which error terms are on.
+        extra_bias: chip sample times → (K, 3) bias added to the time-varying one (the gyro's
+            temperature term), or None.
+    """
+    grid = chip_grid(timing.t0, timing.t1, spec.odr_hz, draws.phase, timing.t_avail, timing.aligned)
+    cal = _constant_errors(spec, draws, params)
+    dt_s = timing.period_s if timing.aligned else 1.0 / spec.odr_hz
+    bias_t, noise = _varying_errors(spec, draws.gen, len(grid.t_s), dt_s, params)
+    if extra_bias is not None:
+        bias_t += extra_bias(grid.t_s)
+    return ChipPlan(grid, cal, np.linalg.inv(cal.matrix).T, bias_t, noise)
+
+
+def chip_values(
+    spec: ChipSpec, plan: ChipPlan, true_at: FloatArray, rows: slice, params: ImuParams
+) -> tuple[FloatArray, NDArray[np.int16], NDArray[np.bool_]]:
+    """The chip's output at its samples ``rows`` from the true signal there ``true_at``
+    (len(rows), 3): ``raw = diag(s)⁻¹ M⁻¹ true + b_on + b(t) + n``, then SI value, counts and
+    saturation (:func:`_quantise`). Row by row, so any split of the samples gives the same."""
+    raw = rows_times(true_at, plan.raw_matrix) + plan.calibration.bias
+    raw = raw + plan.bias_t[rows]
+    if plan.noise is not None:
+        raw = raw + plan.noise[rows]
+    return _quantise(raw, spec.lsb, spec.max_counts, params)
+
+
+def chip_filter(spec: ChipSpec, fs_hz: float, params: ImuParams) -> FloatArray | None:
+    """The chip's own filter at physics rate ``fs_hz`` (a model of the chip, causal like the
+    silicon: a 2nd-order Butterworth, started at steady state on the first row), as
+    second-order sections; None when it is off or its cut-off is above 0.45 × the physics
+    rate. (The analysis low-pass of the project is :func:`estimation.signal.butter_lowpass`;
+    this design is cached because a run makes it twice and it costs as much as the rest of
+    the IMU model on a short run.)"""
+    if not params.on("lowpass") or spec.lowpass_hz >= 0.45 * fs_hz:
+        return None
+    return _chip_filter(float(spec.lowpass_hz), round(float(fs_hz), 6))[0]
+
+
+def filter_start(sos: FloatArray, first_row: FloatArray) -> FloatArray:
+    """Initial state of :func:`scipy.signal.sosfilt` (axis 0) at steady state on ``first_row``."""
+    zi0 = signal.sosfilt_zi(sos)
+    return zi0[:, :, None] * np.asarray(first_row)[None, None, :]
+
+
+def physics_rate_hz(t_s: FloatArray) -> float:
+    """The truth's sample rate as the chain designs its filters with, Hz."""
+    return float(1.0 / np.median(np.diff(t_s)))
+
+
 def run_chip(
     spec: ChipSpec,
     draws: ChipDraws,
@@ -314,7 +390,7 @@ def run_chip(
     params: ImuParams,
     extra_bias: Callable[[FloatArray], FloatArray] | None = None,
 ) -> ChipOutput:
-    """One chip through the chain above.
+    """One chip through the chain above, on a whole truth record.
 
     Args:
         spec: the chip.
@@ -322,20 +398,15 @@ def run_chip(
         t_s: (M,) truth times, s; ``true_s`` (M, 3) the true signal in the chip's axes.
         timing: the driver's reads.
         params: which error terms are on.
-        extra_bias: chip sample times → (K, 3) bias added to the time-varying one (the gyro's
-            temperature term), or None.
+        extra_bias: see :func:`plan_chip`.
     """
-    fs_phys = float(1.0 / np.median(np.diff(t_s)))
-    grid = chip_grid(timing.t0, timing.t1, spec.odr_hz, draws.phase, timing.t_avail, timing.aligned)
-    sig = _lowpass(true_s, spec.lowpass_hz, fs_phys) if params.on("lowpass") else true_s
-    true_at = interp(t_s, sig, grid.t_s)
-    cal = _constant_errors(spec, draws, params)
-    dt_s = timing.period_s if timing.aligned else 1.0 / spec.odr_hz
-    bias_t, noise = _varying_errors(spec, draws.gen, len(grid.t_s), dt_s, params)
-    if extra_bias is not None:
-        bias_t += extra_bias(grid.t_s)
-    raw = invert_calibration(true_at, cal) + bias_t
-    if noise is not None:
-        raw = raw + noise
-    si, counts, sat = _quantise(raw, spec.lsb, spec.max_counts, params)
-    return ChipOutput(grid, true_at, cal, bias_t, si, counts, sat)
+    plan = plan_chip(spec, draws, timing, params, extra_bias)
+    sos = chip_filter(spec, physics_rate_hz(t_s), params)
+    sig = (
+        true_s
+        if sos is None
+        else signal.sosfilt(sos, true_s, axis=0, zi=filter_start(sos, true_s[0]))[0]
+    )
+    true_at = interp(t_s, sig, plan.grid.t_s)
+    si, counts, sat = chip_values(spec, plan, true_at, slice(None), params)
+    return ChipOutput(plan.grid, true_at, plan.calibration, plan.bias_t, si, counts, sat)

@@ -18,15 +18,24 @@ from estimation.chips import mpu3050
 from estimation.chips.lsm303 import LSM303DLH_MAG
 from estimation.conventions import quat_rotate_inverse
 
-from .imu_chain import ChipGrid, ReadTiming, chip_grid, interp
+from .imu_chain import ChipGrid, ReadTiming, chip_grid, interp, rows_times
 from .imu_params import ImuParams
 
-__all__ = ["MagOutput", "die_temperature", "run_mag", "temperature_reading"]
+__all__ = [
+    "MagOutput",
+    "MagPlan",
+    "bracketing_rows",
+    "die_temperature",
+    "mag_values",
+    "plan_mag",
+    "run_mag",
+    "temperature_reading",
+]
 
 FloatArray = NDArray[np.float64]
 
 
-def _bracketing_rows(t_src: FloatArray, t_dst: FloatArray) -> NDArray[np.intp]:
+def bracketing_rows(t_src: FloatArray, t_dst: FloatArray) -> NDArray[np.intp]:
     """Sorted source rows that ``np.interp(t_dst, t_src, ·)`` reads (both neighbours)."""
     j = np.searchsorted(t_src, t_dst, side="right") - 1
     last = len(t_src) - 1
@@ -45,36 +54,52 @@ class MagOutput(NamedTuple):
     overflow: NDArray[np.bool_]  # (K,)
 
 
-def run_mag(
-    t_s: FloatArray,
-    q_ws_actual_of: Callable[[NDArray[np.intp]], FloatArray],
-    timing: ReadTiming,
-    phase: float,
-    gen: np.random.Generator,
+class MagPlan(NamedTuple):
+    """The magnetometer's truth-independent part: its samples and their noise."""
+
+    grid: ChipGrid
+    noise_T: FloatArray | None  # (K, 3) white noise, T, or None when off
+
+
+def plan_mag(
+    timing: ReadTiming, phase: float, gen: np.random.Generator, params: ImuParams
+) -> MagPlan:
+    """Mag sample times (its ODR and clock ``phase``) and noise (from its generator ``gen``)."""
+    mag_p = params.mag
+    grid = chip_grid(timing.t0, timing.t1, mag_p.odr_hz, phase, timing.t_avail, timing.aligned)
+    noise = None
+    if params.on("noise"):
+        noise = mag_p.noise_std_T * gen.standard_normal((len(grid.t_s), 3))
+    return MagPlan(grid, noise)
+
+
+def mag_values(
+    plan: MagPlan,
+    rows: slice,
+    t_src: FloatArray,
+    q_ws_actual: FloatArray,
     params: ImuParams,
     hard_T: FloatArray,
     soft: FloatArray,
-) -> MagOutput:
-    """The magnetometer: ``raw = A_soft · R_sw · B_w + b_hard + n``, then counts.
-
-    Only the physics rows that bracket a mag sample enter the interpolation, so the field is
-    rotated into the sensor frame there alone (same values, fewer rows).
+) -> tuple[FloatArray, NDArray[np.int16], NDArray[np.bool_]]:
+    """The mag samples ``rows``: ``raw = A_soft · R_sw · B_w + b_hard + n``, then counts.
 
     Args:
-        t_s: (M,) truth times, s.
-        q_ws_actual_of: truth rows → (R, 4) orientation of the real chip axes in the world.
-        timing: the driver's reads.
-        phase: the chip's clock phase; ``gen`` its generator (noise).
+        plan: the magnetometer's plan; ``rows`` the samples to produce.
+        t_src: (R,) truth times that bracket those samples; ``q_ws_actual`` (R, 4) the real
+            chip axes' orientation in the world there.
         params: the parameters (``mag`` and the switches).
         hard_T: (3,) hard-iron offset, T; ``soft`` (3, 3) soft-iron matrix.
+
+    Returns:
+        SI value (T, NaN on an overflowing sample), counts (−4096 on an overflowing axis),
+        overflow flag per sample.
     """
     mag_p = params.mag
-    grid = chip_grid(timing.t0, timing.t1, mag_p.odr_hz, phase, timing.t_avail, timing.aligned)
-    rows = _bracketing_rows(t_s, grid.t_s)
-    b_s = quat_rotate_inverse(q_ws_actual_of(rows), np.asarray(mag_p.field_w_T))
-    m_raw = interp(t_s[rows], b_s, grid.t_s) @ soft.T + hard_T
-    if params.on("noise"):
-        m_raw = m_raw + mag_p.noise_std_T * gen.standard_normal(m_raw.shape)
+    b_s = quat_rotate_inverse(q_ws_actual, np.asarray(mag_p.field_w_T))
+    m_raw = rows_times(interp(t_src, b_s, plan.grid.t_s[rows]), soft.T) + hard_T
+    if plan.noise_T is not None:
+        m_raw = m_raw + plan.noise_T[rows]
     lsb = np.asarray(mag_p.T_per_count)
     exact = m_raw / lsb
     counts_f = np.rint(exact)
@@ -89,7 +114,32 @@ def run_mag(
     counts = np.clip(counts_f, -32768, 32767).astype(np.int16)
     si = (counts_f if params.on("quantisation") else exact) * lsb
     si[overflow] = np.nan
-    return MagOutput(grid, si, counts, overflow)
+    return si, counts, overflow
+
+
+def run_mag(
+    t_s: FloatArray,
+    q_ws_actual_of: Callable[[NDArray[np.intp]], FloatArray],
+    plan: MagPlan,
+    params: ImuParams,
+    hard_T: FloatArray,
+    soft: FloatArray,
+) -> MagOutput:
+    """The magnetometer over a whole truth record (:func:`mag_values` on every sample).
+
+    Only the physics rows that bracket a mag sample enter the interpolation, so the field is
+    rotated into the sensor frame there alone (same values, fewer rows).
+
+    Args:
+        t_s: (M,) truth times, s.
+        q_ws_actual_of: truth rows → (R, 4) orientation of the real chip axes in the world.
+        plan: :func:`plan_mag`'s; the rest as :func:`mag_values`.
+    """
+    rows = bracketing_rows(t_s, plan.grid.t_s)
+    si, counts, overflow = mag_values(
+        plan, slice(None), t_s[rows], q_ws_actual_of(rows), params, hard_T, soft
+    )
+    return MagOutput(plan.grid, si, counts, overflow)
 
 
 def die_temperature(params: ImuParams, t0: float, t_s: FloatArray) -> FloatArray:

@@ -66,8 +66,10 @@ class FeedbackSource(Protocol):
         phase_rad: NDArray[np.float64],
         amplitude: NDArray[np.float64],
     ) -> None:
-        """The servo frame sent at ``t_s``: (8,) commanded angles in servo order, (4,) warped
-        CPG phase per leg, (4,) CPG amplitude per leg."""
+        """The frame sent at ``t_s``: (8,) commanded set-points in servo order (the CPG's
+        plus the controller's offsets, *before* the servo bank's deadband and slew limit —
+        what ``/control/block`` logs and the legged filter models the servos from), (4,)
+        warped CPG phase per leg, (4,) CPG amplitude per leg."""
         ...
 
     def after_physics(self, rows: NDArray[np.float64]) -> None:

@@ -1,0 +1,136 @@
+"""The ``estimate`` feedback source: the simulated RM-G146 read at its own times and the streaming
+legged-inertial filter on it, inside the simulation loop.
+
+Per control period the new truth rows go to the in-loop IMU (:class:`sim.imu_stream.ImuStream`,
+the offline chain's reads to the last bit); each read the driver has made by the end of the
+period goes, with the controller's frames, to :class:`estimation.legged.stream.LeggedStream`
+(the same filter and inputs as ``trotlab estimate --filter legged``); the controller sees the
+latest estimate at its next tick. Roll and pitch come from the filter's trunk attitude, forward
+and upward speed from its trunk-origin velocity. The IMU's generator is the offline path's
+(``default_rng([seed, 1])``, :mod:`sim.sensors`), so a closed-loop log and an offline
+``simulate`` of the same truth hold the same IMU samples.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from estimation.conventions import quat_to_euler
+from estimation.estimators.legged import DEFAULT_PROFILE
+from estimation.legged.joints import DeflectionProfile
+from estimation.legged.params import LeggedEkfParams
+from estimation.legged.results import LeggedEstimate
+from estimation.legged.stream import LeggedStream
+
+from ..imu import ImuSimResult
+from ..imu_params import ImuParams, preset
+from ..imu_stream import ImuReads, ImuStream, planned_times
+from ..world import World
+from .feedback import Observation
+
+__all__ = ["EstimateFeedback", "observation_of"]
+
+
+def observation_of(est: LeggedEstimate, t_s: float, t_est_s: float) -> Observation:
+    """A controller's view of a legged-filter estimate describing the instant ``t_est_s``."""
+    yaw, pitch, roll = (float(v) for v in quat_to_euler(est.q_wb, "zyx"))
+    v = est.v_w_mps
+    forward = math.cos(yaw) * float(v[0]) + math.sin(yaw) * float(v[1])
+    ok = bool(np.all(np.isfinite(est.q_wb)) and np.all(np.isfinite(v)))
+    return Observation(
+        t_s=t_s,
+        valid=ok,
+        roll_rad=roll,
+        pitch_rad=pitch,
+        forward_speed_mps=forward,
+        up_speed_mps=float(v[2]),
+        age_s=max(0.0, t_s - t_est_s),
+    )
+
+
+class EstimateFeedback:
+    """The ``estimate`` :class:`~sim.closed_loop.feedback.FeedbackSource` (module docstring).
+
+    Args:
+        world: the world the loop runs (already reset; its clock is the first row's time).
+        seed: the run's seed (the IMU draws from ``default_rng([seed, 1])``).
+        nstep: physics steps the run will make.
+        imu_params: IMU parameters (default the ``seed_2012`` preset).
+        filter_params: legged-filter tuning (default: commanded angles).
+    """
+
+    mode = "estimate"
+
+    def __init__(
+        self,
+        world: World,
+        *,
+        seed: int,
+        nstep: int,
+        imu_params: ImuParams | None = None,
+        filter_params: LeggedEkfParams | None = None,
+    ) -> None:
+        params = imu_params if imu_params is not None else preset("seed_2012")
+        self.imu = ImuStream(
+            planned_times(float(world.data.time), world.dt_s, nstep),
+            params,
+            np.random.default_rng([int(seed), 1]),
+        )
+        self.filter = LeggedStream(
+            filter_params,
+            profile=DeflectionProfile.load(str(DEFAULT_PROFILE)),
+            rate_hz=float(params.rate_hz),
+        )
+        self._dt_s = world.dt_s
+        self._cols = tuple(world.sensor_slice(n) for n in ("imu_gyro", "imu_accel", "imu_quat"))
+        self._t0 = world.sensor_slice("clock").start
+        self._latest: Observation | None = None
+        self.reads = 0
+
+    def on_command(
+        self,
+        t_s: float,
+        command_rad: NDArray[np.float64],
+        phase_rad: NDArray[np.float64],
+        amplitude: NDArray[np.float64],
+    ) -> None:
+        """See :class:`~sim.closed_loop.feedback.FeedbackSource`."""
+        self.filter.on_frame(t_s, command_rad, phase_rad, amplitude)
+
+    def after_physics(self, rows: NDArray[np.float64]) -> None:
+        """See :class:`~sim.closed_loop.feedback.FeedbackSource`."""
+        g, a, q = (rows[:, c] for c in self._cols)
+        t_now = float(rows[-1, self._t0]) + self._dt_s
+        self._consume(self.imu.push(g, a, q, t_now))
+
+    def _consume(self, reads: ImuReads) -> None:
+        for k in range(len(reads)):
+            est = self.filter.on_imu(float(reads.t_s[k]), reads.gyro_rad_s[k], reads.accel_mps2[k])
+            if est is not None:
+                self._latest = observation_of(
+                    est, float(reads.t_read_s[k]), float(reads.t_s[k]) - float(est.age_s)
+                )
+        self.reads += len(reads)
+
+    def observe(self, t_s: float) -> Observation:
+        """See :class:`~sim.closed_loop.feedback.FeedbackSource`: the latest estimate, with
+        its age at ``t_s``."""
+        last = self._latest
+        if last is None:
+            return Observation(t_s=t_s, valid=False)
+        return Observation(
+            t_s=t_s,
+            valid=last.valid,
+            roll_rad=last.roll_rad,
+            pitch_rad=last.pitch_rad,
+            forward_speed_mps=last.forward_speed_mps,
+            up_speed_mps=last.up_speed_mps,
+            age_s=last.age_s + (t_s - last.t_s),
+        )
+
+    def imu_result(self) -> ImuSimResult:
+        """The run's IMU as :func:`sim.imu.simulate_imu` returns it (after the last row)."""
+        return self.imu.finish()

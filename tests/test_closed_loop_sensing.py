@@ -1,0 +1,91 @@
+"""The ``estimate`` feedback source (sim.closed_loop.sensing) and the live legged filter
+(estimation.legged.stream) against the offline estimator on the same run (issue 12)."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from estimation.conventions import quat_to_euler
+from estimation.errors import InputError
+from estimation.estimators.legged import LeggedEstimator
+from estimation.legged.stream import LeggedStream
+from estimation.types import ControlSeries
+from sim.closed_loop.sensing import EstimateFeedback
+from sim.cpg import Cpg, load_preset, preset_path
+from sim.scenarios.trot import trot_world
+from sim.servo import ServoBank
+from sim.truth import TruthRecorder
+from sim.world import SERVO_ACTUATORS
+
+
+def _open_loop_with_estimate(seed: int, nstep: int):
+    gait = load_preset(preset_path("trot_2p5hz"))
+    world = trot_world(gait, "rigid")
+    cpg = Cpg(gait.cpg, np.random.default_rng(seed))
+    servos = ServoBank(gait.servo, np.zeros(len(SERVO_ACTUATORS)))
+    fb = EstimateFeedback(world, seed=seed, nstep=nstep)
+    rec = TruthRecorder(world, nstep)
+    per = round(servos.dt_s / world.dt_s)
+    frames: list[tuple] = []
+    observed = []
+    live = []
+    inner = fb.filter.on_imu
+
+    def keep(t, g, a):  # record what the controller's source got from the filter
+        est = inner(t, g, a)
+        if est is not None:
+            live.append(np.concatenate([est.q_wb, est.v_w_mps]))
+        return est
+
+    fb.filter.on_imu = keep  # type: ignore[method-assign]
+    for _ in range(nstep // per):
+        t = float(world.data.time)
+        observed.append(fb.observe(t))
+        sp = cpg.step(servos.dt_s)
+        cmd = sp.copy()
+        world.set_servo_targets(servos.update(sp))
+        fb.on_command(t, cmd, cpg.warped_phase_rad(), cpg.amp)
+        frames.append((t, cmd, cpg.warped_phase_rad(), cpg.amp.copy()))
+        for _ in range(per):
+            mujoco.mj_step(world.model, world.data)
+            rec.rows[rec.count] = world.sensordata
+            rec.count += 1
+        fb.after_physics(rec.rows[rec.count - per : rec.count])
+    control = ControlSeries(
+        np.array([f[0] for f in frames]),
+        np.stack([f[1] for f in frames]),
+        np.stack([f[2] for f in frames]),
+        np.stack([f[3] for f in frames]),
+        SERVO_ACTUATORS,
+    )
+    return fb, control, observed, np.array(live)
+
+
+def test_the_live_filter_follows_the_offline_estimator() -> None:
+    fb, control, observed, live = _open_loop_with_estimate(seed=3, nstep=4000)
+    imu = fb.imu_result().imu
+    off = LeggedEstimator(control).run_results(imu)
+    assert live.shape[0] == len(imu)  # every read (the first comes after two frames)
+    q_off, v_off = off.q_wb, off.v_w_mps
+    late = slice(len(live) // 4, None)  # after the start-up
+    rp = lambda q: np.degrees(quat_to_euler(q, "zyx")[:, 1:])  # noqa: E731
+    # Live and offline differ only in how the CPG phase is known between frames (carried on
+    # vs interpolated towards the next frame): hundredths of a degree, mm/s.
+    assert np.max(np.abs(rp(live[late, :4]) - rp(q_off[late]))) < 0.1
+    assert np.max(np.abs(live[late, 4:] - v_off[late])) < 0.01
+    # The controller sees nothing before the first estimate, then ages of one or two reads.
+    assert not observed[0].valid
+    ages = np.array([o.age_s for o in observed if o.valid])
+    assert len(ages) > 0.9 * len(observed)
+    assert 0.0 <= ages.min() and np.median(ages) < 0.05
+
+
+def test_frames_out_of_order_are_refused() -> None:
+    stream = LeggedStream()
+    stream.on_frame(0.0, np.zeros(8), np.zeros(4), np.zeros(4))
+    with pytest.raises(InputError, match="not after the previous one"):
+        stream.on_frame(0.0, np.zeros(8), np.zeros(4), np.zeros(4))
+    with pytest.raises(InputError, match="8 servos"):
+        stream.on_frame(1.0, np.zeros(5), np.zeros(4), np.zeros(4))
