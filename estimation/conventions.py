@@ -31,6 +31,8 @@ MoCap software exports).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
@@ -55,6 +57,7 @@ __all__ = [
     "quat_slerp",
     "quat_rotate_inverse",
     "quat_to_euler",
+    "quat_to_rpy",
     "quat_to_mat",
     "mat_to_quat",
     "quat_to_rotvec",
@@ -246,6 +249,18 @@ def quat_to_euler(q_wb: ArrayLike, order: str = "zyx") -> NDArray[np.float64]:
     """Intrinsic Euler angles (rad) of ``q_wb`` in the order of ``order`` (see euler_to_quat)."""
     rot = to_scipy(q_wb)
     return rot.as_euler(order.upper())
+
+
+def quat_to_rpy(q_wb: ArrayLike) -> tuple[float, float, float]:
+    """Roll, pitch, yaw (rad) of one quaternion: the ZYX angles of :func:`quat_to_euler`
+    (``[yaw, pitch, roll]`` there), by formula — for a controller's once-per-tick view, where
+    SciPy's per-call cost would show. Pitch is clipped to ±90° at the singularity."""
+    w, x, y, z = (float(v) for v in np.asarray(q_wb, dtype=np.float64).reshape(4))
+    n = w * w + x * x + y * y + z * z
+    roll = math.atan2(2.0 * (w * x + y * z), n - 2.0 * (x * x + y * y))
+    pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x) / n)))
+    yaw = math.atan2(2.0 * (w * z + x * y), n - 2.0 * (y * y + z * z))
+    return roll, pitch, yaw
 
 
 def roll_pitch_from_accel(accel_mps2: ArrayLike) -> NDArray[np.float64]:

@@ -39,7 +39,6 @@ from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import signal
 
 from estimation.conventions import Q_BS_NOMINAL, quat_from_rotvec, quat_mul, quat_to_mat
 from estimation.errors import InputError
@@ -62,6 +61,7 @@ from .imu_chain import (
     physics_rate_hz,
     plan_chip,
     rows_times,
+    sos_filter,
 )
 from .imu_mag import MagOutput, MagPlan, die_temperature, plan_mag, run_mag, temperature_reading
 from .imu_params import ImuParams
@@ -350,7 +350,7 @@ def _true_at_chip(plan: ImuPlan, spec: ChipSpec, grid: ChipGrid, true_sn: FloatA
     x = rows_times(true_sn, plan.r_sn_sa)
     sos = chip_filter(spec, plan.fs_hz, plan.params)
     if sos is not None:
-        x = signal.sosfilt(sos, x, axis=0, zi=filter_start(sos, x[0]))[0]
+        x = sos_filter(sos, x, filter_start(sos, x[0]))
     return interp(plan.t_s, x, grid.t_s)
 
 

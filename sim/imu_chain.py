@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 from typing import NamedTuple
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 from scipy import signal
@@ -45,6 +46,7 @@ __all__ = [
     "plan_chip",
     "rows_times",
     "run_chip",
+    "sos_filter",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -370,10 +372,41 @@ def chip_filter(spec: ChipSpec, fs_hz: float, params: ImuParams) -> FloatArray |
     return _chip_filter(float(spec.lowpass_hz), round(float(fs_hz), 6))[0]
 
 
+@numba.njit(cache=True)
+def _sos_rows(sos: FloatArray, x: FloatArray, zi: FloatArray, y: FloatArray) -> None:
+    """Second-order sections down the rows of ``x`` (n, c) into ``y``, state ``zi`` (s, 2, c)
+    updated in place: transposed direct form II, the recursion of
+    :func:`scipy.signal.sosfilt` (normalised sections, ``a0 = 1``)."""
+    n, c = x.shape
+    for j in range(c):
+        for k in range(n):
+            v = x[k, j]
+            for i in range(sos.shape[0]):
+                out = sos[i, 0] * v + zi[i, 0, j]
+                zi[i, 0, j] = sos[i, 1] * v - sos[i, 4] * out + zi[i, 1, j]
+                zi[i, 1, j] = sos[i, 2] * v - sos[i, 5] * out
+                v = out
+            y[k, j] = v
+
+
+def sos_filter(sos: FloatArray, x: FloatArray, zi: FloatArray) -> FloatArray:
+    """``x`` (n, c) through the sections ``sos`` from state ``zi`` (s, 2, c), which is
+    advanced in place; the filtered rows.
+
+    Compiled, because the in-loop IMU filters a control period's rows at a time, where
+    :func:`scipy.signal.sosfilt`'s per-call cost would exceed the physics'; the offline chain
+    uses it too, so both give the same numbers by construction (they agree with ``sosfilt`` to
+    rounding, ``tests/test_imu_stream.py``).
+    """
+    y = np.empty_like(x)
+    _sos_rows(sos, np.ascontiguousarray(x), zi, y)
+    return y
+
+
 def filter_start(sos: FloatArray, first_row: FloatArray) -> FloatArray:
-    """Initial state of :func:`scipy.signal.sosfilt` (axis 0) at steady state on ``first_row``."""
+    """Initial state (s, 2, c) of the sections at steady state on ``first_row`` (c,)."""
     zi0 = signal.sosfilt_zi(sos)
-    return zi0[:, :, None] * np.asarray(first_row)[None, None, :]
+    return np.ascontiguousarray(zi0[:, :, None] * np.asarray(first_row)[None, None, :])
 
 
 def physics_rate_hz(t_s: FloatArray) -> float:
@@ -402,11 +435,7 @@ def run_chip(
     """
     plan = plan_chip(spec, draws, timing, params, extra_bias)
     sos = chip_filter(spec, physics_rate_hz(t_s), params)
-    sig = (
-        true_s
-        if sos is None
-        else signal.sosfilt(sos, true_s, axis=0, zi=filter_start(sos, true_s[0]))[0]
-    )
+    sig = true_s if sos is None else sos_filter(sos, true_s, filter_start(sos, true_s[0]))
     true_at = interp(t_s, sig, plan.grid.t_s)
     si, counts, sat = chip_values(spec, plan, true_at, slice(None), params)
     return ChipOutput(plan.grid, true_at, plan.calibration, plan.bias_t, si, counts, sat)

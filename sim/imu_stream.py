@@ -7,8 +7,10 @@ the part that reads the signal is causal (the chips' low-pass filters) or local 
 between the two physics rows around a chip sample). So :class:`ImuStream` makes the plan before
 the physics runs, from the times it will record, then takes the truth rows as they come, a
 control period at a time: it filters them carrying the filters' state, computes each chip
-sample once the row after it exists, and hands out each driver read once the simulation clock
-has reached the read's time and its samples exist. Every operation is row by row, so the reads
+sample once the row after it exists, and hands out each driver read (gyro and accelerometer)
+once the simulation clock has reached the read's time and its samples exist; the
+magnetometer, which no estimator in the loop reads, keeps the orientation rows it needs and is
+made at the end. Every operation is row by row, so the reads
 are the offline chain's to the last bit (``tests/test_imu_stream.py``), and :meth:`finish`
 returns the same :class:`~sim.imu.ImuSimResult` that ``simulate_imu`` gives on the full truth.
 """
@@ -19,7 +21,6 @@ from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import signal
 
 from estimation.conventions import quat_mul
 from estimation.errors import InputError
@@ -36,8 +37,9 @@ from .imu_chain import (
     gyro_spec,
     interp,
     rows_times,
+    sos_filter,
 )
-from .imu_mag import MagOutput, mag_values
+from .imu_mag import MagOutput, bracketing_rows, mag_values
 from .imu_params import ImuParams
 
 __all__ = ["ImuReads", "ImuStream", "planned_times"]
@@ -108,25 +110,23 @@ class _ChipState:
             return x
         if self.zi is None:
             self.zi = filter_start(self.sos, x[0])
-        y, self.zi = signal.sosfilt(self.sos, x, axis=0, zi=self.zi)
-        return y
+        return sos_filter(self.sos, x, self.zi)
 
     def advance(
         self, t_win: FloatArray, x_new: FloatArray, rows_seen: int, params: ImuParams
     ) -> None:
         """Compute the samples whose right neighbour row is among the ``rows_seen`` rows."""
-        win = x_new if self.tail is None else np.vstack([self.tail, x_new])
-        self.tail = x_new[-1:].copy()
         end = int(np.searchsorted(self.need_row, rows_seen, side="left"))
-        if end <= self.done:
-            return
-        rows = slice(self.done, end)
-        true_at = interp(t_win, win, self.plan.grid.t_s[rows])
-        self.true_at[rows] = true_at
-        self.si[rows], self.counts[rows], self.saturated[rows] = chip_values(
-            self.spec, self.plan, true_at, rows, params
-        )
-        self.done = end
+        if end > self.done:
+            win = x_new if self.tail is None else np.vstack([self.tail, x_new])
+            rows = slice(self.done, end)
+            true_at = interp(t_win, win, self.plan.grid.t_s[rows])
+            self.true_at[rows] = true_at
+            self.si[rows], self.counts[rows], self.saturated[rows] = chip_values(
+                self.spec, self.plan, true_at, rows, params
+            )
+            self.done = end
+        self.tail = x_new[-1:].copy()
 
     def output(self) -> ChipOutput:
         p = self.plan
@@ -152,17 +152,13 @@ class ImuStream:
         t = self.plan.t_s
         self._gyro = _ChipState(gyro_spec(params), self.plan.gyro, t, self.plan)
         self._accel = _ChipState(accel_spec(params), self.plan.accel, t, self.plan)
-        self._mag_need: NDArray[np.intp] | None = None
-        if self.plan.mag is not None:
-            k = len(self.plan.mag.grid.t_s)
-            self._mag_si = np.empty((k, 3))
-            self._mag_counts = np.empty((k, 3), dtype=np.int16)
-            self._mag_over = np.empty(k, dtype=bool)
-            self._mag_need = np.minimum(
-                np.searchsorted(t, self.plan.mag.grid.t_s, side="right"), len(t) - 1
-            )
-        self._mag_done = 0
-        self._q_tail: FloatArray | None = None
+        # The magnetometer is not read by the estimators in the loop: the orientation rows
+        # its samples interpolate between are kept as they pass, and its values made at the
+        # end (:meth:`finish`), as :func:`sim.imu_mag.run_mag` makes them offline.
+        self._mag_rows = (
+            bracketing_rows(t, self.plan.mag.grid.t_s) if self.plan.mag is not None else None
+        )
+        self._mag_q = np.empty((0 if self._mag_rows is None else len(self._mag_rows), 4))
         self._t_tail: FloatArray | None = None
         self.rows_seen = 0
         self.reads_out = 0
@@ -207,24 +203,10 @@ class ImuStream:
         params = self.plan.params
         for chip, x in ((self._gyro, gyro_s_rad_s), (self._accel, specific_force_s_mps2)):
             chip.advance(t_win, chip.filtered(rows_times(np.asarray(x), r)), stop, params)
-        if self._mag_need is not None:
-            self._advance_mag(t_win, np.asarray(q_ws), stop)
+        if self._mag_rows is not None:
+            lo, hi = np.searchsorted(self._mag_rows, (start, stop))
+            self._mag_q[lo:hi] = np.asarray(q_ws)[self._mag_rows[lo:hi] - start]
         return self._reads(t_now_s)
-
-    def _advance_mag(self, t_win: FloatArray, q_new: FloatArray, rows_seen: int) -> None:
-        plan = self.plan
-        assert plan.mag is not None and self._mag_need is not None
-        q_win = q_new if self._q_tail is None else np.vstack([self._q_tail, q_new])
-        self._q_tail = q_new[-1:].copy()
-        end = int(np.searchsorted(self._mag_need, rows_seen, side="left"))
-        if end <= self._mag_done:
-            return
-        rows = slice(self._mag_done, end)
-        q_actual = quat_mul(q_win, plan.q_sn_sa)
-        self._mag_si[rows], self._mag_counts[rows], self._mag_over[rows] = mag_values(
-            plan.mag, rows, t_win, q_actual, plan.params, plan.hard_T, plan.soft
-        )
-        self._mag_done = end
 
     def _reads(self, t_now_s: float) -> ImuReads:
         plan = self.plan
@@ -260,6 +242,12 @@ class ImuStream:
                 "push every row of the run first",
             )
         mag = None
-        if self.plan.mag is not None:
-            mag = MagOutput(self.plan.mag.grid, self._mag_si, self._mag_counts, self._mag_over)
+        plan = self.plan
+        if plan.mag is not None and self._mag_rows is not None:
+            q_actual = quat_mul(self._mag_q, plan.q_sn_sa)
+            si, counts, over = mag_values(
+                plan.mag, slice(None), plan.t_s[self._mag_rows], q_actual, plan.params,
+                plan.hard_T, plan.soft,
+            )  # fmt: skip
+            mag = MagOutput(plan.mag.grid, si, counts, over)
         return assemble(self.plan, self._gyro.output(), self._accel.output(), mag)

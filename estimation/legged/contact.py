@@ -83,7 +83,12 @@ class ContactParams:
                 )
 
 
-def _window(phase: NDArray[np.float64], lo: float, hi: float, ramp: float) -> NDArray[np.float64]:
+def _window(
+    phase: NDArray[np.float64],
+    lo: float | NDArray[np.float64],
+    hi: float | NDArray[np.float64],
+    ramp: float,
+) -> NDArray[np.float64]:
     ph = np.mod(phase, 2.0 * math.pi)
     if ramp > 0.0:
         w = np.clip((ph - lo) / ramp, 0.0, 1.0) * np.clip((hi - ph) / ramp, 0.0, 1.0)
@@ -127,10 +132,10 @@ def contact_trust(
     w = np.zeros(ph.shape)
     finite = np.isfinite(ph)
     safe = np.where(finite, ph, 0.0)
-    for i, name in enumerate(leg_names):
-        pair = "front" if name.upper().startswith("F") else "rear"
-        lo, hi = getattr(p, f"{pair}_lo_rad"), getattr(p, f"{pair}_hi_rad")
-        w[:, i] = _window(safe[:, i], lo, hi, p.ramp_rad)
+    front = np.array([name.upper().startswith("F") for name in leg_names])
+    lo = np.where(front, p.front_lo_rad, p.rear_lo_rad)
+    hi = np.where(front, p.front_hi_rad, p.rear_hi_rad)
+    w[:, :] = _window(safe, lo, hi, p.ramp_rad)  # every leg at once, its own window
     if amplitude is not None:
         amp = np.asarray(amplitude, dtype=np.float64)
         if amp.shape != ph.shape:

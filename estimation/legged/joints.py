@@ -188,12 +188,27 @@ class DeflectionProfile:
         """(N, 8) deflection at the given phases (N, 4), scaled by the amplitude (N, 4)."""
         ph = np.asarray(phase_rad, dtype=np.float64)
         out = np.empty((ph.shape[0], 8))
+        bases = [_basis(ph[:, leg], self.harmonics) for leg in range(4)]
         for j in range(8):
-            out[:, j] = _basis(ph[:, j % 4], self.harmonics) @ self.coefficients[j]
+            out[:, j] = bases[j % 4] @ self.coefficients[j]
         if amplitude is not None:
             amp = np.clip(np.asarray(amplitude, dtype=np.float64), 0.0, 1.0)
             out *= np.concatenate([amp, amp], axis=1)
         return out
+
+    def at(self, phase_rad: NDArray[np.float64], amplitude: NDArray[np.float64]) -> FloatArray:
+        """(8,) deflection at one instant: phases (4,), amplitudes (4,) — :meth:`__call__`
+        for a single row (to rounding), without its per-column calls (the live filter's
+        path, once per IMU read)."""
+        k = np.arange(1, self.harmonics + 1)
+        ang = np.outer(np.asarray(phase_rad, dtype=np.float64), k)
+        basis = np.empty((4, 2 * self.harmonics + 1))
+        basis[:, 0] = 1.0
+        basis[:, 1::2] = np.cos(ang)
+        basis[:, 2::2] = np.sin(ang)
+        legs = np.tile(basis, (2, 1))  # joint j uses its own leg's phase (j % 4)
+        amp = np.clip(np.asarray(amplitude, dtype=np.float64), 0.0, 1.0)
+        return np.einsum("jk,jk->j", legs, self.coefficients) * np.concatenate([amp, amp])
 
     def to_toml(self) -> str:
         """TOML text (``harmonics``, ``source``, ``coefficients`` rows)."""

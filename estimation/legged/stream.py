@@ -11,6 +11,7 @@ deflection profile (:func:`~estimation.legged.inputs.leg_inputs_from_commands`).
 
 from __future__ import annotations
 
+from bisect import bisect_right
 from collections import deque
 
 import numpy as np
@@ -20,7 +21,7 @@ from ..errors import InputError
 from .contact import ContactParams, contact_trust
 from .description import RobotDescription, load_robot_description
 from .filter import LeggedEkf
-from .joints import DeflectionProfile, sample_at, servo_setpoints
+from .joints import DeflectionProfile, servo_setpoints
 from .params import LeggedEkfParams
 from .results import LeggedEstimate
 
@@ -28,15 +29,6 @@ __all__ = ["LeggedStream"]
 
 FloatArray = NDArray[np.float64]
 _HISTORY = 8  # servo frames kept: the stamps a read can fall between, with the servo lag
-
-
-def _extrapolated(t_s: float, t_frames: FloatArray, values: FloatArray) -> FloatArray:
-    """(1, C) ``values`` (M, C) at ``t_s``: interpolated inside the frames, carried on along
-    the last interval after the newest one."""
-    if t_s <= t_frames[-1]:
-        return sample_at(np.array([t_s]), t_frames, values)
-    rate = (values[-1] - values[-2]) / (t_frames[-1] - t_frames[-2])
-    return (values[-1] + rate * (t_s - t_frames[-1]))[None, :]
 
 
 class LeggedStream:
@@ -61,7 +53,7 @@ class LeggedStream:
         self.description = description if description is not None else load_robot_description()
         self.ekf = LeggedEkf(params, self.description)
         self.profile = profile
-        self.contact = contact
+        self.contact = contact if contact is not None else ContactParams()
         self._period_s = 1.0 / float(rate_hz)
         self._lag_s = 1.0 / float(self.description.servo.command_rate_hz)
         self._frames: deque[tuple[float, FloatArray, FloatArray, FloatArray]] = deque(
@@ -103,24 +95,36 @@ class LeggedStream:
     def _legs(self, t_s: float) -> tuple[FloatArray, FloatArray]:
         """Joint angles (8,) and contact trust (4,) at the stamp ``t_s``.
 
-        A read falls after the newest frame (the next one is not sent yet), where the offline
-        estimator interpolates towards a frame the live one does not have: the CPG's phase and
-        amplitude are carried on at their rate over the last frame interval (the phase advances
-        at the gait frequency, so for the period up to the next frame this is the
-        interpolation's value); the joints need no such step, the servo lag puts the read
-        between known frames.
+        The joints are the set-points interpolated at ``t_s`` minus the servo lag (held at
+        the newest one beyond it), as :func:`~estimation.legged.joints.sample_at` does
+        offline. A read falls after the newest frame (the next one is not sent yet), where the
+        offline estimator interpolates towards a frame the live one does not have: the CPG's
+        phase and amplitude are carried on at their rate over the last frame interval (the
+        phase advances at the gait frequency, so up to the next frame this is the
+        interpolation's value).
         """
-        t = np.array([t_s])
-        tf = np.array([f[0] for f in self._frames])
-        ph_f = np.unwrap(np.stack([f[2] for f in self._frames]), axis=0)
-        am_f = np.stack([f[3] for f in self._frames])
-        ph = _extrapolated(t_s, tf, ph_f) % (2.0 * np.pi)
-        am = np.clip(_extrapolated(t_s, tf, am_f), 0.0, 1.0)
-        joints = sample_at(t, tf, np.stack([f[1] for f in self._frames]), lag_s=self._lag_s)
-        trust = contact_trust(ph, self.description.leg_names, self.contact, amplitude=am)
+        f = self._frames
+        tf = [fr[0] for fr in f]
+        k = min(max(bisect_right(tf, t_s) - 1, 0), len(f) - 2)
+        u = (t_s - tf[k]) / (tf[k + 1] - tf[k])
+        d_ph = np.mod(f[k + 1][2] - f[k][2] + np.pi, 2.0 * np.pi) - np.pi  # unwrapped step
+        ph = np.mod(f[k][2] + u * d_ph, 2.0 * np.pi)
+        am = np.clip(f[k][3] + u * (f[k + 1][3] - f[k][3]), 0.0, 1.0)
+        tq = t_s - self._lag_s
+        j = bisect_right(tf, tq) - 1
+        if j < 0:
+            joints = f[0][1].copy()
+        elif j >= len(f) - 1:
+            joints = f[-1][1].copy()
+        else:
+            v = (tq - tf[j]) / (tf[j + 1] - tf[j])
+            joints = f[j][1] + v * (f[j + 1][1] - f[j][1])
+        trust = contact_trust(
+            ph[None, :], self.description.leg_names, self.contact, amplitude=am[None, :]
+        )[0]
         if self.profile is not None:
-            joints = joints + self.profile(ph, am)
-        return joints[0], trust[0]
+            joints = joints + self.profile.at(ph, am)
+        return joints, trust
 
     def on_imu(
         self, t_s: float, gyro_rad_s: ArrayLike, accel_mps2: ArrayLike
@@ -132,8 +136,5 @@ class LeggedStream:
         dt = self._period_s if self._t_prev is None else float(t_s) - self._t_prev
         self._t_prev = float(t_s)
         joints, trust = self._legs(float(t_s))
-        if not np.all(np.isfinite(joints)):  # the read is ahead of the last frame + lag
-            joints = self._setpoint.copy()
-        trust = np.nan_to_num(trust, nan=0.0)
         self.latest = self.ekf.update(gyro_rad_s, accel_mps2, dt, joints, trust)
         return self.latest

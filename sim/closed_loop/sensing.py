@@ -18,7 +18,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from estimation.conventions import quat_to_euler
+from estimation.conventions import quat_to_rpy
 from estimation.estimators.legged import DEFAULT_PROFILE
 from estimation.legged.joints import DeflectionProfile
 from estimation.legged.params import LeggedEkfParams
@@ -33,10 +33,12 @@ from .feedback import Observation
 
 __all__ = ["EstimateFeedback", "observation_of"]
 
+_IMU_SENSORS = ("imu_gyro", "imu_accel", "imu_quat")
+
 
 def observation_of(est: LeggedEstimate, t_s: float, t_est_s: float) -> Observation:
     """A controller's view of a legged-filter estimate describing the instant ``t_est_s``."""
-    yaw, pitch, roll = (float(v) for v in quat_to_euler(est.q_wb, "zyx"))
+    roll, pitch, yaw = quat_to_rpy(est.q_wb)
     v = est.v_w_mps
     forward = math.cos(yaw) * float(v[0]) + math.sin(yaw) * float(v[1])
     ok = bool(np.all(np.isfinite(est.q_wb)) and np.all(np.isfinite(v)))
@@ -85,8 +87,14 @@ class EstimateFeedback:
             rate_hz=float(params.rate_hz),
         )
         self._dt_s = world.dt_s
-        self._cols = tuple(world.sensor_slice(n) for n in ("imu_gyro", "imu_accel", "imu_quat"))
-        self._t0 = world.sensor_slice("clock").start
+        self._nstep = int(nstep)
+        # The truth columns the IMU reads, in one fancy index: gyro (3), accel (3), q_ws (4).
+        self._cols = np.concatenate(
+            [np.arange(world.sensordata.shape[0])[world.sensor_slice(n)] for n in _IMU_SENSORS]
+        )
+        self._clock = world.sensor_slice("clock").start
+        self._pending: list[NDArray[np.float64]] = []
+        self._next_read_s = float(self.imu.plan.t_read[0])
         self._latest: Observation | None = None
         self.reads = 0
 
@@ -101,10 +109,27 @@ class EstimateFeedback:
         self.filter.on_frame(t_s, command_rad, phase_rad, amplitude)
 
     def after_physics(self, rows: NDArray[np.float64]) -> None:
-        """See :class:`~sim.closed_loop.feedback.FeedbackSource`."""
-        g, a, q = (rows[:, c] for c in self._cols)
-        t_now = float(rows[-1, self._t0]) + self._dt_s
+        """See :class:`~sim.closed_loop.feedback.FeedbackSource`. The rows wait until the
+        driver's next read is due (the IMU has nothing to hand out before), then go to the
+        in-loop IMU together: the same reads, fewer calls."""
+        self._pending.append(rows[:, self._cols].copy())
+        t_now = float(rows[-1, self._clock]) + self._dt_s
+        if t_now >= self._next_read_s or self.imu.rows_seen + self._pending_rows() >= self._nstep:
+            self._flush(t_now)
+
+    def _pending_rows(self) -> int:
+        return sum(len(p) for p in self._pending)
+
+    def _flush(self, t_now: float) -> None:
+        if not self._pending:
+            return
+        block = self._pending[0] if len(self._pending) == 1 else np.vstack(self._pending)
+        self._pending.clear()
+        g, a, q = block[:, :3], block[:, 3:6], block[:, 6:10]
         self._consume(self.imu.push(g, a, q, t_now))
+        plan = self.imu.plan
+        out = self.imu.reads_out
+        self._next_read_s = float(plan.t_read[out]) if out < len(plan.t_read) else float("inf")
 
     def _consume(self, reads: ImuReads) -> None:
         for k in range(len(reads)):
@@ -133,4 +158,5 @@ class EstimateFeedback:
 
     def imu_result(self) -> ImuSimResult:
         """The run's IMU as :func:`sim.imu.simulate_imu` returns it (after the last row)."""
+        self._flush(float("inf"))
         return self.imu.finish()
