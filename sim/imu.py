@@ -47,17 +47,15 @@ from estimation.types import RAW_FLAGS_DTYPE, ImuRawSeries, ImuSeries, SampleFla
 
 from .imu_chain import (
     ChipDraws,
-    ChipGrid,
     ChipOutput,
     ChipPlan,
     ChipSpec,
     ReadTiming,
     accel_spec,
     chip_filter,
-    chip_values,
+    chip_samples,
     filter_start,
     gyro_spec,
-    interp,
     physics_rate_hz,
     plan_chip,
     rows_times,
@@ -71,7 +69,7 @@ __all__ = [
     "ImuPlan",
     "ImuSimResult",
     "assemble",
-    "chip_outputs",
+    "chip_signal",
     "chip_settings",
     "plan_imu",
     "simulate_imu",
@@ -329,39 +327,30 @@ def plan_imu(t_s: FloatArray, params: ImuParams, rng: np.random.Generator) -> Im
 
 
 # ------------------------------------------------------------------------ 4. gyro and accel
-def chip_outputs(
-    plan: ImuPlan, gyro_true_at: FloatArray, accel_true_at: FloatArray
-) -> tuple[ChipOutput, ChipOutput]:
-    """Both chips' outputs from the true signals at their samples (real chip axes)."""
-    out = []
-    for spec, cp, true_at in (
-        (gyro_spec(plan.params), plan.gyro, gyro_true_at),
-        (accel_spec(plan.params), plan.accel, accel_true_at),
-    ):
-        si, counts, sat = chip_values(spec, cp, true_at, slice(None), plan.params)
-        out.append(ChipOutput(cp.grid, true_at, cp.calibration, cp.bias_t, si, counts, sat))
-    return out[0], out[1]
-
-
-def _true_at_chip(plan: ImuPlan, spec: ChipSpec, grid: ChipGrid, true_sn: FloatArray) -> FloatArray:
-    """One chip's true signal at its samples: the truth (nominal sensor frame) rotated into
+def chip_signal(plan: ImuPlan, spec: ChipSpec, true_sn: FloatArray) -> FloatArray:
+    """One chip's input over the whole record: the truth (nominal sensor frame) rotated into
     the chip's real axes (``v_sa = R_sn_saᵀ v_sn``, i.e. rows times ``R_sn_sa``), through the
-    chip's low-pass, interpolated at its sample times."""
+    chip's low-pass."""
     x = rows_times(true_sn, plan.r_sn_sa)
     sos = chip_filter(spec, plan.fs_hz, plan.params)
     if sos is not None:
         x = sos_filter(sos, x, filter_start(sos, x[0]))
-    return interp(plan.t_s, x, grid.t_s)
+    return x
+
+
+def _chip(plan: ImuPlan, spec: ChipSpec, cp: ChipPlan, true_sn: FloatArray) -> ChipOutput:
+    sig = chip_signal(plan, spec, true_sn)
+    true_at, si, counts, sat = chip_samples(spec, cp, plan.t_s, sig, slice(None), plan.params)
+    return ChipOutput(cp.grid, true_at, cp.calibration, cp.bias_t, si, counts, sat)
 
 
 def _gyro_and_accel(truth: TruthSeries, plan: ImuPlan) -> tuple[ChipOutput, ChipOutput]:
-    """Both chips through the one chain (:mod:`sim.imu_chain`), in their real axes."""
+    """Both chips through the one chain (:mod:`sim.imu_chain`), in their real axes (one
+    chip's physics-rate signal at a time)."""
     params = plan.params
-    gyro_at = _true_at_chip(plan, gyro_spec(params), plan.gyro.grid, truth.imu_gyro_s_rad_s)
-    accel_at = _true_at_chip(
-        plan, accel_spec(params), plan.accel.grid, truth.imu_specific_force_s_mps2
-    )
-    return chip_outputs(plan, gyro_at, accel_at)
+    gyro = _chip(plan, gyro_spec(params), plan.gyro, truth.imu_gyro_s_rad_s)
+    accel = _chip(plan, accel_spec(params), plan.accel, truth.imu_specific_force_s_mps2)
+    return gyro, accel
 
 
 # ------------------------------------------------------------------------- 6. reads, flags

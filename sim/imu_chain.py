@@ -17,7 +17,6 @@ from dataclasses import dataclass
 from functools import lru_cache
 from typing import NamedTuple
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
 from scipy import signal
@@ -26,6 +25,7 @@ from estimation.chips import mpu3050
 from estimation.chips.lsm303 import LSM303DLH_ACCEL
 from estimation.sensor_model import CalibrationModel
 
+from .imu_kernels import chip_rows, sos_rows
 from .imu_params import ImuParams
 
 __all__ = [
@@ -40,7 +40,7 @@ __all__ = [
     "interp",
     "ChipPlan",
     "chip_filter",
-    "chip_values",
+    "chip_samples",
     "filter_start",
     "physics_rate_hz",
     "plan_chip",
@@ -265,23 +265,6 @@ def _varying_errors(
     return bias, noise
 
 
-def _quantise(
-    value: FloatArray, lsb: FloatArray | float, max_counts: int, params: ImuParams
-) -> tuple[FloatArray, NDArray[np.int16], NDArray[np.bool_]]:
-    """SI value after quantisation/saturation, the int16 counts, per-row saturation flag."""
-    exact = value / lsb
-    counts_f = np.rint(exact)
-    if params.on("saturation"):
-        counts_f = np.clip(counts_f, -max_counts - 1, max_counts)
-        sat = np.any((counts_f >= max_counts) | (counts_f <= -max_counts - 1), axis=1)
-        exact = np.clip(exact, -max_counts - 1, max_counts)
-    else:
-        sat = np.zeros(len(value), dtype=bool)
-    counts = np.clip(counts_f, -32768, 32767).astype(np.int16)
-    si = (counts_f if params.on("quantisation") else exact) * lsb
-    return si, counts, sat
-
-
 @dataclass(frozen=True)
 class ReadTiming:
     """When the driver reads, on the truth's clock.
@@ -347,17 +330,36 @@ def plan_chip(
     return ChipPlan(grid, cal, np.linalg.inv(cal.matrix).T, bias_t, noise)
 
 
-def chip_values(
-    spec: ChipSpec, plan: ChipPlan, true_at: FloatArray, rows: slice, params: ImuParams
-) -> tuple[FloatArray, NDArray[np.int16], NDArray[np.bool_]]:
-    """The chip's output at its samples ``rows`` from the true signal there ``true_at``
-    (len(rows), 3): ``raw = diag(s)⁻¹ M⁻¹ true + b_on + b(t) + n``, then SI value, counts and
-    saturation (:func:`_quantise`). Row by row, so any split of the samples gives the same."""
-    raw = rows_times(true_at, plan.raw_matrix) + plan.calibration.bias
-    raw = raw + plan.bias_t[rows]
-    if plan.noise is not None:
-        raw = raw + plan.noise[rows]
-    return _quantise(raw, spec.lsb, spec.max_counts, params)
+def chip_samples(
+    spec: ChipSpec,
+    plan: ChipPlan,
+    t_src: FloatArray,
+    x_src: FloatArray,
+    rows: slice,
+    params: ImuParams,
+) -> tuple[FloatArray, FloatArray, NDArray[np.int16], NDArray[np.bool_]]:
+    """The chip's samples ``rows`` from the (low-passed) truth ``x_src`` (n, 3) at times
+    ``t_src`` (n,), which must bracket them: the true value there (linear interpolation),
+    ``raw = diag(s)⁻¹ M⁻¹ true + b_on + b(t) + n``, SI value, counts and saturation (one
+    compiled loop, :func:`sim.imu_kernels.chip_rows`). Sample by sample, so any split of the
+    samples gives the same numbers.
+
+    Returns:
+        ``(true_at, si, counts, saturated)``: (k, 3), (k, 3), (k, 3) int16, (k,).
+    """
+    t_chip = np.ascontiguousarray(plan.grid.t_s[rows])
+    k = t_chip.shape[0]
+    true_at, si = np.empty((k, 3)), np.empty((k, 3))
+    counts, sat = np.empty((k, 3), dtype=np.int16), np.empty(k, dtype=bool)
+    noise = plan.noise[rows] if plan.noise is not None else np.empty((0, 3))
+    chip_rows(
+        np.ascontiguousarray(t_src), np.ascontiguousarray(x_src), t_chip,
+        np.ascontiguousarray(plan.raw_matrix), np.asarray(plan.calibration.bias, dtype=np.float64),
+        np.ascontiguousarray(plan.bias_t[rows]), np.ascontiguousarray(noise), float(spec.lsb),
+        int(spec.max_counts), params.on("saturation"), params.on("quantisation"),
+        true_at, si, counts, sat,
+    )  # fmt: skip
+    return true_at, si, counts, sat
 
 
 def chip_filter(spec: ChipSpec, fs_hz: float, params: ImuParams) -> FloatArray | None:
@@ -372,23 +374,6 @@ def chip_filter(spec: ChipSpec, fs_hz: float, params: ImuParams) -> FloatArray |
     return _chip_filter(float(spec.lowpass_hz), round(float(fs_hz), 6))[0]
 
 
-@numba.njit(cache=True)
-def _sos_rows(sos: FloatArray, x: FloatArray, zi: FloatArray, y: FloatArray) -> None:
-    """Second-order sections down the rows of ``x`` (n, c) into ``y``, state ``zi`` (s, 2, c)
-    updated in place: transposed direct form II, the recursion of
-    :func:`scipy.signal.sosfilt` (normalised sections, ``a0 = 1``)."""
-    n, c = x.shape
-    for j in range(c):
-        for k in range(n):
-            v = x[k, j]
-            for i in range(sos.shape[0]):
-                out = sos[i, 0] * v + zi[i, 0, j]
-                zi[i, 0, j] = sos[i, 1] * v - sos[i, 4] * out + zi[i, 1, j]
-                zi[i, 1, j] = sos[i, 2] * v - sos[i, 5] * out
-                v = out
-            y[k, j] = v
-
-
 def sos_filter(sos: FloatArray, x: FloatArray, zi: FloatArray) -> FloatArray:
     """``x`` (n, c) through the sections ``sos`` from state ``zi`` (s, 2, c), which is
     advanced in place; the filtered rows.
@@ -399,7 +384,7 @@ def sos_filter(sos: FloatArray, x: FloatArray, zi: FloatArray) -> FloatArray:
     rounding, ``tests/test_imu_stream.py``).
     """
     y = np.empty_like(x)
-    _sos_rows(sos, np.ascontiguousarray(x), zi, y)
+    sos_rows(sos, np.ascontiguousarray(x), zi, y)
     return y
 
 
@@ -436,6 +421,5 @@ def run_chip(
     plan = plan_chip(spec, draws, timing, params, extra_bias)
     sos = chip_filter(spec, physics_rate_hz(t_s), params)
     sig = true_s if sos is None else sos_filter(sos, true_s, filter_start(sos, true_s[0]))
-    true_at = interp(t_s, sig, plan.grid.t_s)
-    si, counts, sat = chip_values(spec, plan, true_at, slice(None), params)
+    true_at, si, counts, sat = chip_samples(spec, plan, t_s, sig, slice(None), params)
     return ChipOutput(plan.grid, true_at, plan.calibration, plan.bias_t, si, counts, sat)

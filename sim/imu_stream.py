@@ -32,10 +32,9 @@ from .imu_chain import (
     ChipSpec,
     accel_spec,
     chip_filter,
-    chip_values,
+    chip_samples,
     filter_start,
     gyro_spec,
-    interp,
     rows_times,
     sos_filter,
 )
@@ -120,11 +119,12 @@ class _ChipState:
         if end > self.done:
             win = x_new if self.tail is None else np.vstack([self.tail, x_new])
             rows = slice(self.done, end)
-            true_at = interp(t_win, win, self.plan.grid.t_s[rows])
-            self.true_at[rows] = true_at
-            self.si[rows], self.counts[rows], self.saturated[rows] = chip_values(
-                self.spec, self.plan, true_at, rows, params
-            )
+            (
+                self.true_at[rows],
+                self.si[rows],
+                self.counts[rows],
+                self.saturated[rows],
+            ) = chip_samples(self.spec, self.plan, t_win, win, rows, params)
             self.done = end
         self.tail = x_new[-1:].copy()
 

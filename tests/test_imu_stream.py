@@ -75,3 +75,48 @@ def test_reads_come_only_after_their_time() -> None:
     for r in reads:
         t_end += 0.01  # one control period per push
         assert np.all(r.t_read_s <= t_end + 1e-12)
+
+
+def test_compiled_chip_rows_do_numpys_arithmetic() -> None:
+    """sim.imu_kernels.chip_rows against its NumPy description, bit for bit (interpolation with
+    row-time hits and both ends, saturation on, quantisation on and off)."""
+    from scipy import signal
+
+    from sim.imu_chain import filter_start, sos_filter
+    from sim.imu_kernels import chip_rows
+
+    rng = np.random.default_rng(4)
+    t_src = np.cumsum(rng.uniform(0.5e-3, 1.5e-3, 400))
+    x = rng.normal(0.0, 3000.0, (400, 3))
+    t_chip = np.concatenate([[t_src[0] - 1.0, t_src[10]], rng.uniform(t_src[0], t_src[-1], 50)])
+    t_chip = np.sort(np.concatenate([t_chip, [t_src[-1], t_src[-1] + 1.0]]))
+    m = np.eye(3) + rng.normal(0.0, 0.05, (3, 3))
+    bias_c, bias_t, noise = (
+        rng.normal(size=3),
+        rng.normal(size=(len(t_chip), 3)),
+        rng.normal(size=(len(t_chip), 3)),
+    )
+    lsb, max_counts = 0.7, 2047
+    want_true = np.stack([np.interp(t_chip, t_src, x[:, i]) for i in range(3)], axis=1)
+    raw = want_true[:, 0:1] * m[0] + want_true[:, 1:2] * m[1] + want_true[:, 2:3] * m[2]
+    raw = raw + bias_c + bias_t + noise
+    exact = raw / lsb
+    counts_f = np.clip(np.rint(exact), -max_counts - 1, max_counts)
+    want_sat = np.any((counts_f >= max_counts) | (counts_f <= -max_counts - 1), axis=1)
+    assert want_sat.any() and not want_sat.all()
+    for quant in (True, False):
+        out = [np.empty((len(t_chip), 3)), np.empty((len(t_chip), 3))]
+        counts = np.empty((len(t_chip), 3), dtype=np.int16)
+        sat = np.empty(len(t_chip), dtype=bool)
+        chip_rows(t_src, x, t_chip, m, bias_c, bias_t, noise, lsb, max_counts, True, quant,
+                  out[0], out[1], counts, sat)  # fmt: skip
+        np.testing.assert_array_equal(out[0], want_true)
+        want_si = (counts_f if quant else np.clip(exact, -max_counts - 1, max_counts)) * lsb
+        np.testing.assert_array_equal(out[1], want_si)
+        np.testing.assert_array_equal(counts, counts_f.astype(np.int16))
+        np.testing.assert_array_equal(sat, want_sat)
+    # The section filter is scipy's, to the bit.
+    sos = signal.butter(2, 42.0, fs=1000.0, output="sos")
+    zi = filter_start(sos, x[0])
+    want = signal.sosfilt(sos, x, axis=0, zi=zi.copy())[0]
+    np.testing.assert_array_equal(sos_filter(sos, x, zi.copy()), want)
