@@ -255,7 +255,7 @@ def quat_to_rpy(q_wb: ArrayLike) -> tuple[float, float, float]:
     """Roll, pitch, yaw (rad) of one quaternion: the ZYX angles of :func:`quat_to_euler`
     (``[yaw, pitch, roll]`` there), by formula — for a controller's once-per-tick view, where
     SciPy's per-call cost would show. Pitch is clipped to ±90° at the singularity."""
-    w, x, y, z = (float(v) for v in np.asarray(q_wb, dtype=np.float64).reshape(4))
+    w, x, y, z = np.asarray(q_wb, dtype=np.float64).reshape(4).tolist()
     n = w * w + x * x + y * y + z * z
     roll = math.atan2(2.0 * (w * x + y * z), n - 2.0 * (x * x + y * y))
     pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x) / n)))

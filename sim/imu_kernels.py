@@ -111,3 +111,69 @@ def chip_rows(
             counts_out[r, c] = np.int16(min(max(counts_f, -32768.0), 32767.0))
             si_out[r, c] = (counts_f if quantisation else exact) * lsb
         sat_out[r] = sat
+
+
+@numba.njit(cache=True)
+def advance_chip(
+    t_all: FloatArray,
+    start: int,
+    x_new: FloatArray,
+    r: FloatArray,
+    sos: FloatArray,
+    zi: FloatArray,
+    tail: FloatArray,
+    need_row: NDArray[np.intp],
+    done: int,
+    t_chip: FloatArray,
+    raw_matrix: FloatArray,
+    bias_c: FloatArray,
+    bias_t: FloatArray,
+    noise: FloatArray,
+    lsb: float,
+    max_counts: int,
+    saturation: bool,
+    quantisation: bool,
+    true_out: FloatArray,
+    si_out: FloatArray,
+    counts_out: NDArray[np.int16],
+    sat_out: NDArray[np.bool_],
+) -> int:
+    """One chip of the in-loop IMU over the truth rows ``start … start + k − 1`` (``x_new``
+    (k, 3), nominal sensor frame): rotated into the chip's axes (rows times ``r``, the
+    operations of :func:`sim.imu_chain.rows_times`), through the sections ``sos`` from state
+    ``zi`` (:func:`sos_rows`; none when ``sos`` has no rows), then every chip sample from
+    ``done`` on whose right neighbour row (``need_row``) is among the rows seen, by
+    :func:`chip_rows` between the previous push's last filtered row ``tail`` (3,) and the new
+    rows. ``zi`` and ``tail`` are updated in place; returns the new number of samples done.
+    """
+    k = x_new.shape[0]
+    off = 1 if start > 0 else 0
+    win = np.empty((k + off, 3))
+    if off:
+        win[0, :] = tail
+    for i in range(k):
+        for c in range(3):
+            v = x_new[i, 0] * r[0, c] + x_new[i, 1] * r[1, c]
+            win[off + i, c] = v + x_new[i, 2] * r[2, c]
+    for c in range(3):
+        for i in range(off, k + off):
+            v = win[i, c]
+            for s in range(sos.shape[0]):
+                out = sos[s, 0] * v + zi[s, 0, c]
+                zi[s, 0, c] = sos[s, 1] * v - sos[s, 4] * out + zi[s, 1, c]
+                zi[s, 1, c] = sos[s, 2] * v - sos[s, 5] * out
+                v = out
+            win[i, c] = v
+    tail[:] = win[k + off - 1]
+    rows_seen = start + k
+    end = done
+    while end < need_row.shape[0] and need_row[end] < rows_seen:
+        end += 1
+    if end > done:
+        nz = noise[done:end] if noise.shape[0] > 0 else noise
+        chip_rows(
+            t_all[start - off : rows_seen], win, t_chip[done:end], raw_matrix, bias_c,
+            bias_t[done:end], nz, lsb, max_counts, saturation, quantisation,
+            true_out[done:end], si_out[done:end], counts_out[done:end], sat_out[done:end],
+        )  # fmt: skip
+    return end

@@ -32,12 +32,11 @@ from .imu_chain import (
     ChipSpec,
     accel_spec,
     chip_filter,
-    chip_samples,
     filter_start,
     gyro_spec,
     rows_times,
-    sos_filter,
 )
+from .imu_kernels import advance_chip
 from .imu_mag import MagOutput, bracketing_rows, mag_values
 from .imu_params import ImuParams
 
@@ -94,39 +93,34 @@ class _ChipState:
         k = len(plan.grid.t_s)
         # The physics row after each chip sample (the interpolation's right neighbour).
         self.need_row = np.minimum(np.searchsorted(t_s, plan.grid.t_s, side="right"), len(t_s) - 1)
-        self.sos = chip_filter(spec, imu.fs_hz, imu.params)
-        self.zi: FloatArray | None = None
+        sos = chip_filter(spec, imu.fs_hz, imu.params)
+        self.sos = np.zeros((0, 6)) if sos is None else np.ascontiguousarray(sos)
+        self.zi = np.zeros((self.sos.shape[0], 2, 3))
+        self.r = np.ascontiguousarray(imu.r_sn_sa)
+        self.raw_matrix = np.ascontiguousarray(plan.raw_matrix)
+        self.bias_c = np.asarray(plan.calibration.bias, dtype=np.float64)
+        self.noise = np.zeros((0, 3)) if plan.noise is None else plan.noise
+        self.flags = (imu.params.on("saturation"), imu.params.on("quantisation"))
         self.true_at = np.empty((k, 3))
         self.si = np.empty((k, 3))
         self.counts = np.empty((k, 3), dtype=np.int16)
         self.saturated = np.empty(k, dtype=bool)
         self.done = 0  # samples computed
-        self.tail: FloatArray | None = None  # the last filtered row of the previous push
+        self.tail = np.zeros(3)  # the last filtered row of the previous push
 
-    def filtered(self, x: FloatArray) -> FloatArray:
-        """The new rows through the chip's low-pass, continuing its state."""
-        if self.sos is None:
-            return x
-        if self.zi is None:
-            self.zi = filter_start(self.sos, x[0])
-        return sos_filter(self.sos, x, self.zi)
-
-    def advance(
-        self, t_win: FloatArray, x_new: FloatArray, rows_seen: int, params: ImuParams
-    ) -> None:
-        """Compute the samples whose right neighbour row is among the ``rows_seen`` rows."""
-        end = int(np.searchsorted(self.need_row, rows_seen, side="left"))
-        if end > self.done:
-            win = x_new if self.tail is None else np.vstack([self.tail, x_new])
-            rows = slice(self.done, end)
-            (
-                self.true_at[rows],
-                self.si[rows],
-                self.counts[rows],
-                self.saturated[rows],
-            ) = chip_samples(self.spec, self.plan, t_win, win, rows, params)
-            self.done = end
-        self.tail = x_new[-1:].copy()
+    def advance(self, t_s: FloatArray, start: int, x_new: FloatArray) -> None:
+        """Take the truth rows from ``start`` on and compute the samples whose right
+        neighbour row is among them (:func:`sim.imu_kernels.advance_chip`)."""
+        x = np.ascontiguousarray(x_new, dtype=np.float64)
+        if start == 0 and self.sos.shape[0]:  # the filter starts at steady state on row 0
+            self.zi[:] = filter_start(self.sos, rows_times(x[:1], self.r)[0])
+        spec, plan = self.spec, self.plan
+        self.done = advance_chip(
+            t_s, start, x, self.r, self.sos, self.zi, self.tail, self.need_row, self.done,
+            plan.grid.t_s, self.raw_matrix, self.bias_c, plan.bias_t, self.noise,
+            float(spec.lsb), int(spec.max_counts), self.flags[0], self.flags[1],
+            self.true_at, self.si, self.counts, self.saturated,
+        )  # fmt: skip
 
     def output(self) -> ChipOutput:
         p = self.plan
@@ -159,7 +153,6 @@ class ImuStream:
             bracketing_rows(t, self.plan.mag.grid.t_s) if self.plan.mag is not None else None
         )
         self._mag_q = np.empty((0 if self._mag_rows is None else len(self._mag_rows), 4))
-        self._t_tail: FloatArray | None = None
         self.rows_seen = 0
         self.reads_out = 0
 
@@ -195,14 +188,9 @@ class ImuStream:
                 "ImuStream.push",
                 "plan the stream with the run's number of physics steps",
             )
-        t_new = t[start:stop]
-        t_win = t_new if self._t_tail is None else np.concatenate([self._t_tail, t_new])
-        self._t_tail = t_new[-1:]
         self.rows_seen = stop
-        r = self.plan.r_sn_sa
-        params = self.plan.params
-        for chip, x in ((self._gyro, gyro_s_rad_s), (self._accel, specific_force_s_mps2)):
-            chip.advance(t_win, chip.filtered(rows_times(np.asarray(x), r)), stop, params)
+        self._gyro.advance(t, start, gyro_s_rad_s)
+        self._accel.advance(t, start, specific_force_s_mps2)
         if self._mag_rows is not None:
             lo, hi = np.searchsorted(self._mag_rows, (start, stop))
             self._mag_q[lo:hi] = np.asarray(q_ws)[self._mag_rows[lo:hi] - start]

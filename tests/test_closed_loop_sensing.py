@@ -89,3 +89,28 @@ def test_frames_out_of_order_are_refused() -> None:
         stream.on_frame(0.0, np.zeros(8), np.zeros(4), np.zeros(4))
     with pytest.raises(InputError, match="8 servos"):
         stream.on_frame(1.0, np.zeros(5), np.zeros(4), np.zeros(4))
+
+
+def test_servo_steps_equal_the_batch_servo_model() -> None:
+    """The live filter's servo model (one frame at a time) is the offline one, deadband and
+    slew limit included."""
+    from estimation.legged.description import load_robot_description
+    from estimation.legged.joints import servo_setpoints, servo_step
+
+    servo = load_robot_description().servo
+    rng = np.random.default_rng(0)
+    cmd = np.cumsum(rng.normal(0.0, 0.05, (300, 8)), axis=0)  # slews and small steps
+    cmd[100:110] += 1.0  # a jump the slew limit spreads over several frames
+    want = servo_setpoints(cmd, servo)
+    acc, sp = np.zeros(8), np.zeros(8)
+    got = np.empty_like(cmd)
+    for k in range(len(cmd)):
+        servo_step(
+            cmd[k],
+            acc,
+            sp,
+            servo.deadband_rad,
+            servo.max_speed_rad_s / servo.command_rate_hz,
+            got[k],
+        )
+    np.testing.assert_array_equal(got, want)

@@ -33,31 +33,51 @@ from ..errors import InputError
 from ..serialization import dumps_toml, load_toml
 from .description import ServoDescription
 
-__all__ = ["DeflectionProfile", "sample_at", "servo_setpoints"]
+__all__ = ["DeflectionProfile", "sample_at", "servo_setpoints", "servo_step"]
 
 FloatArray = NDArray[np.float64]
+
+
+@numba.njit(cache=True, inline="always")
+def _servo_row(
+    cmd: FloatArray, accepted: FloatArray, setpoint: FloatArray, deadband: float, max_step: float,
+    out: FloatArray,
+) -> None:  # fmt: skip
+    """One servo frame: each command outside the deadband of the last accepted one is
+    accepted, the set-point moves towards it by at most ``max_step``; NaN out (state kept) for
+    a non-finite command."""
+    for i in range(cmd.shape[0]):
+        c = cmd[i]
+        if not math.isfinite(c):
+            out[i] = math.nan
+            continue
+        if abs(c - accepted[i]) > deadband:
+            accepted[i] = c
+        e = accepted[i] - setpoint[i]
+        e = e if e > -max_step else -max_step
+        e = e if e < max_step else max_step
+        setpoint[i] += e
+        out[i] = setpoint[i]
 
 
 @numba.njit(cache=True)
 def _servo_frames(
     cmd: FloatArray, start: FloatArray, deadband: float, max_step: float, out: FloatArray
 ) -> None:
-    n = cmd.shape[1]
     accepted = start.copy()
     setpoint = start.copy()
     for k in range(cmd.shape[0]):
-        for i in range(n):
-            c = cmd[k, i]
-            if not math.isfinite(c):
-                out[k, i] = math.nan
-                continue
-            if abs(c - accepted[i]) > deadband:
-                accepted[i] = c
-            e = accepted[i] - setpoint[i]
-            e = e if e > -max_step else -max_step
-            e = e if e < max_step else max_step
-            setpoint[i] += e
-            out[k, i] = setpoint[i]
+        _servo_row(cmd[k], accepted, setpoint, deadband, max_step, out[k])
+
+
+@numba.njit(cache=True)
+def servo_step(
+    cmd: FloatArray, accepted: FloatArray, setpoint: FloatArray, deadband: float, max_step: float,
+    out: FloatArray,
+) -> None:  # fmt: skip
+    """:func:`servo_setpoints` one frame at a time: the servos' state (last accepted commands,
+    set-points, both (S,)) is carried in place, so a loop of steps equals the batch."""
+    _servo_row(cmd, accepted, setpoint, deadband, max_step, out)
 
 
 def servo_setpoints(

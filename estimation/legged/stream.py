@@ -11,17 +11,17 @@ deflection profile (:func:`~estimation.legged.inputs.leg_inputs_from_commands`).
 
 from __future__ import annotations
 
-from bisect import bisect_right
-from collections import deque
+import math
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InputError
-from .contact import ContactParams, contact_trust
+from .contact import ContactParams
 from .description import RobotDescription, load_robot_description
 from .filter import LeggedEkf
-from .joints import DeflectionProfile, servo_setpoints
+from .joints import DeflectionProfile, servo_step
 from .params import LeggedEkfParams
 from .results import LeggedEstimate
 
@@ -29,6 +29,68 @@ __all__ = ["LeggedStream"]
 
 FloatArray = NDArray[np.float64]
 _HISTORY = 8  # servo frames kept: the stamps a read can fall between, with the servo lag
+
+
+@numba.njit(cache=True)
+def _leg_inputs(
+    tf: FloatArray,
+    sp: FloatArray,
+    ph_f: FloatArray,
+    am_f: FloatArray,
+    n: int,
+    t: float,
+    lag: float,
+    lo: FloatArray,
+    hi: FloatArray,
+    ramp: float,
+    stand_amp: float,
+    coef: FloatArray,
+    joints: FloatArray,
+    trust: FloatArray,
+) -> None:
+    """Joints (8,) and trust (4,) at ``t`` from the ``n`` newest frames (rows ``0 … n−1`` of
+    ``tf``, ``sp`` set-points, ``ph_f`` phases, ``am_f`` amplitudes, oldest first); see
+    :meth:`LeggedStream._legs`. ``coef`` (8, 2K+1) the deflection profile (K = 0 rows of zeros
+    for none); ``lo``, ``hi`` (4,) the legs' trust windows, ``ramp`` their ramps."""
+    two_pi = 2.0 * math.pi
+    k = n - 2
+    while k > 0 and tf[k] > t:
+        k -= 1
+    u = (t - tf[k]) / (tf[k + 1] - tf[k])
+    tq = t - lag
+    j = n - 1
+    while j >= 0 and tf[j] > tq:
+        j -= 1
+    for c in range(sp.shape[1]):
+        if j < 0:
+            joints[c] = sp[0, c]
+        elif j >= n - 1:
+            joints[c] = sp[n - 1, c]
+        else:
+            v = (tq - tf[j]) / (tf[j + 1] - tf[j])
+            joints[c] = sp[j, c] + v * (sp[j + 1, c] - sp[j, c])
+    harmonics = (coef.shape[1] - 1) // 2
+    for leg in range(4):
+        d = (ph_f[k + 1, leg] - ph_f[k, leg] + math.pi) % two_pi - math.pi
+        ph = (ph_f[k, leg] + u * d) % two_pi
+        am = am_f[k, leg] + u * (am_f[k + 1, leg] - am_f[k, leg])
+        am = min(max(am, 0.0), 1.0)
+        if ramp > 0.0:
+            w = min(max((ph - lo[leg]) / ramp, 0.0), 1.0) * min(
+                max((hi[leg] - ph) / ramp, 0.0), 1.0
+            )
+        else:
+            w = 1.0 if lo[leg] <= ph <= hi[leg] else 0.0
+        if ph < lo[leg] or ph > hi[leg]:
+            w = 0.0
+        if am < stand_amp:
+            w = 1.0
+        trust[leg] = w
+        for jj in (leg, leg + 4):  # the leg's hip and knee
+            acc = coef[jj, 0]
+            for h in range(1, harmonics + 1):
+                acc += coef[jj, 2 * h - 1] * math.cos(h * ph) + coef[jj, 2 * h] * math.sin(h * ph)
+            joints[jj] += acc * am
 
 
 class LeggedStream:
@@ -56,10 +118,28 @@ class LeggedStream:
         self.contact = contact if contact is not None else ContactParams()
         self._period_s = 1.0 / float(rate_hz)
         self._lag_s = 1.0 / float(self.description.servo.command_rate_hz)
-        self._frames: deque[tuple[float, FloatArray, FloatArray, FloatArray]] = deque(
-            maxlen=_HISTORY
+        # The newest frames, oldest first (rows 0 … n−1).
+        n_servo = len(self.description.servo_order)
+        self._tf = np.zeros(_HISTORY)
+        self._sp = np.zeros((_HISTORY, n_servo))
+        self._ph = np.zeros((_HISTORY, 4))
+        self._am = np.zeros((_HISTORY, 4))
+        self._n = 0
+        c = self.contact
+        front = np.array([name.upper().startswith("F") for name in self.description.leg_names])
+        self._lo = np.where(front, c.front_lo_rad, c.rear_lo_rad)
+        self._hi = np.where(front, c.front_hi_rad, c.rear_hi_rad)
+        self._coef = (
+            np.ascontiguousarray(profile.coefficients, dtype=np.float64)
+            if profile is not None
+            else np.zeros((n_servo, 1))
         )
+        # The servo model's state (:func:`~estimation.legged.joints.servo_step`): from home.
+        servo = self.description.servo
         self._setpoint = np.zeros(len(self.description.servo_order))
+        self._accepted = np.zeros(len(self.description.servo_order))
+        self._deadband = float(servo.deadband_rad)
+        self._max_step = float(servo.max_speed_rad_s / servo.command_rate_hz)
         self._t_prev: float | None = None
         self.latest: LeggedEstimate | None = None
 
@@ -75,55 +155,44 @@ class LeggedStream:
                 "LeggedStream.on_frame",
                 "send one command per servo, in the description's servo order",
             )
-        if self._frames and t_s <= self._frames[-1][0]:
+        if self._n and t_s <= self._tf[self._n - 1]:
             raise InputError(
-                f"frame at {t_s:g} s is not after the previous one ({self._frames[-1][0]:g} s)",
+                f"frame at {t_s:g} s is not after the previous one ({self._tf[self._n - 1]:g} s)",
                 "LeggedStream.on_frame",
                 "send frames in time order",
             )
-        sp = servo_setpoints(cmd, self.description.servo, initial_rad=self._setpoint)[0]
-        self._setpoint = sp
-        self._frames.append(
-            (
-                float(t_s),
-                sp,
-                np.array(phase_rad, dtype=np.float64),
-                np.array(amplitude, dtype=np.float64),
-            )
-        )
+        sp = np.empty(cmd.shape[1])
+        servo_step(cmd[0], self._accepted, self._setpoint, self._deadband, self._max_step, sp)
+        if self._n == _HISTORY:  # drop the oldest
+            for a in (self._tf, self._sp, self._ph, self._am):
+                a[:-1] = a[1:]
+            self._n -= 1
+        i = self._n
+        self._tf[i] = t_s
+        self._sp[i] = sp
+        self._ph[i] = phase_rad
+        self._am[i] = amplitude
+        self._n += 1
 
     def _legs(self, t_s: float) -> tuple[FloatArray, FloatArray]:
-        """Joint angles (8,) and contact trust (4,) at the stamp ``t_s``.
+        """Joint angles (8,) and contact trust (4,) at the stamp ``t_s`` (one compiled call,
+        :func:`_leg_inputs`).
 
         The joints are the set-points interpolated at ``t_s`` minus the servo lag (held at
         the newest one beyond it), as :func:`~estimation.legged.joints.sample_at` does
-        offline. A read falls after the newest frame (the next one is not sent yet), where the
-        offline estimator interpolates towards a frame the live one does not have: the CPG's
-        phase and amplitude are carried on at their rate over the last frame interval (the
-        phase advances at the gait frequency, so up to the next frame this is the
-        interpolation's value).
+        offline, plus the deflection profile. A read falls after the newest frame (the next
+        one is not sent yet), where the offline estimator interpolates towards a frame the live
+        one does not have: the CPG's phase and amplitude are carried on at their rate over the
+        last frame interval (the phase advances at the gait frequency, so up to the next frame
+        this is the interpolation's value). Trust: the leg pair's phase window
+        (:func:`~estimation.legged.contact.contact_trust`), 1 while the robot stands.
         """
-        f = self._frames
-        tf = [fr[0] for fr in f]
-        k = min(max(bisect_right(tf, t_s) - 1, 0), len(f) - 2)
-        u = (t_s - tf[k]) / (tf[k + 1] - tf[k])
-        d_ph = np.mod(f[k + 1][2] - f[k][2] + np.pi, 2.0 * np.pi) - np.pi  # unwrapped step
-        ph = np.mod(f[k][2] + u * d_ph, 2.0 * np.pi)
-        am = np.clip(f[k][3] + u * (f[k + 1][3] - f[k][3]), 0.0, 1.0)
-        tq = t_s - self._lag_s
-        j = bisect_right(tf, tq) - 1
-        if j < 0:
-            joints = f[0][1].copy()
-        elif j >= len(f) - 1:
-            joints = f[-1][1].copy()
-        else:
-            v = (tq - tf[j]) / (tf[j + 1] - tf[j])
-            joints = f[j][1] + v * (f[j + 1][1] - f[j][1])
-        trust = contact_trust(
-            ph[None, :], self.description.leg_names, self.contact, amplitude=am[None, :]
-        )[0]
-        if self.profile is not None:
-            joints = joints + self.profile.at(ph, am)
+        joints = np.empty(self._sp.shape[1])
+        trust = np.empty(4)
+        _leg_inputs(
+            self._tf, self._sp, self._ph, self._am, self._n, t_s, self._lag_s, self._lo,
+            self._hi, self.contact.ramp_rad, self.contact.stand_amp, self._coef, joints, trust,
+        )  # fmt: skip
         return joints, trust
 
     def on_imu(
@@ -131,7 +200,7 @@ class LeggedStream:
     ) -> LeggedEstimate | None:
         """One IMU read stamped ``t_s`` (NaN rows for a read that returned nothing); the
         filter's estimate, or None while fewer than two frames have been sent."""
-        if len(self._frames) < 2:
+        if self._n < 2:
             return None
         dt = self._period_s if self._t_prev is None else float(t_s) - self._t_prev
         self._t_prev = float(t_s)

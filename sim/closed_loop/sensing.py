@@ -38,17 +38,17 @@ _IMU_SENSORS = ("imu_gyro", "imu_accel", "imu_quat")
 
 def observation_of(est: LeggedEstimate, t_s: float, t_est_s: float) -> Observation:
     """A controller's view of a legged-filter estimate describing the instant ``t_est_s``."""
-    roll, pitch, yaw = quat_to_rpy(est.q_wb)
-    v = est.v_w_mps
-    forward = math.cos(yaw) * float(v[0]) + math.sin(yaw) * float(v[1])
-    ok = bool(np.all(np.isfinite(est.q_wb)) and np.all(np.isfinite(v)))
+    q = est.q_wb
+    vx, vy, vz = est.v_w_mps.tolist()
+    roll, pitch, yaw = quat_to_rpy(q)
+    ok = all(math.isfinite(x) for x in (roll, pitch, yaw, vx, vy, vz))
     return Observation(
         t_s=t_s,
         valid=ok,
         roll_rad=roll,
         pitch_rad=pitch,
-        forward_speed_mps=forward,
-        up_speed_mps=float(v[2]),
+        forward_speed_mps=math.cos(yaw) * vx + math.sin(yaw) * vy,
+        up_speed_mps=vz,
         age_s=max(0.0, t_s - t_est_s),
     )
 
