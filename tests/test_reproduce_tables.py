@@ -431,3 +431,38 @@ def test_what_differs_explains_a_reference_fitted_to_the_ekf(base) -> None:
     assert "fitted to the EKF's own output" in " ".join(what_differs(replace(s, orient_run=worse)))
     better = replace(s.orient_run, ekf_rmse_truth_deg=RollPitchYaw(0.5, 1.0, NAN))
     assert "reference's own error" in " ".join(what_differs(replace(s, orient_run=better)))
+
+
+def test_stretched_clock_keeps_the_middle_and_moves_the_ends() -> None:
+    from estimation.types import MocapSeries
+    from trotlab.experiments.reproduce.cheetah import stretched_clock
+
+    t = np.linspace(1.0, 7.0, 1501)
+    m = MocapSeries(t, np.zeros((len(t), 3)), np.tile([1.0, 0, 0, 0], (len(t), 1)))
+    s = stretched_clock(m, 2.0)
+    assert s.t_s[750] == pytest.approx(4.0)  # the middle: no error
+    assert s.t_s[0] == pytest.approx(1.0 - 0.06) and s.t_s[-1] == pytest.approx(7.0 + 0.06)
+    assert s.p_wm_m is m.p_wm_m and s.q_wm is m.q_wm
+
+
+def test_alignment_table_has_the_clock_rows_and_the_kalman_gain(base) -> None:
+    from trotlab.experiments.reproduce.cheetah import CLOCK_ERRORS_PERCENT
+    from trotlab.experiments.reproduce.diagnostics import implied_gain
+    from trotlab.experiments.reproduce.differs_mount import alignment_text
+    from trotlab.experiments.reproduce.mount_tables import alignment_table
+
+    clocks = [a for a in base.alignment_shifts if a.clock_error_percent]
+    assert [a.clock_error_percent for a in clocks] == list(CLOCK_ERRORS_PERCENT)
+    t = base.table_6_3_mocap
+    table = alignment_table(base.table_6_4_mocap.y, (t.lowpass, t.median, t.kalman),
+                            base.alignment_shifts)  # fmt: skip
+    rows = {r[0]: r for r in table.rows}
+    kf = clocks[-1].filters.kalman
+    g = implied_gain(kf.corr.mean, kf.snr_db.mean, kf.rmse.mean)
+    assert rows["IMU clock 2 % slow"][-1] == f"{fmt(g.gain, 2)} / {fmt(g.uncorrelated_rms, 2)}"
+    # The report's Kalman filter (Table 6.3): in-phase gain 0.49, 1.69 m/s² uncorrelated.
+    assert rows["report (aligned by hand)"][-1] == "0.49 / 1.69"
+    # A time base 2 % off (±60 ms at the ends of 6 s) costs the Kalman filter's correlation.
+    assert kf.corr.mean < t.kalman.corr.mean
+    text = alignment_text(base)
+    assert "time base 2 % slow" in text and f"Kalman {kf.corr.mean:.2f}" in text

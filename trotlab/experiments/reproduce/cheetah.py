@@ -8,13 +8,14 @@ MoCap, :mod:`estimation.evaluation.reference`). Forward acceleration (Table 6.3)
 gravity-compensated IMU signal through the report's filters, scored from the gait start; raw
 forward vs up (Table 6.4); speed by integration (Figure 6.9); and diagnostics the report
 could not make (the reference's own error, each filter's gain at the trot frequency, the
-scores against a MoCap aligned a few tens of ms off as a hand alignment might leave it).
+scores against a MoCap aligned a few tens of ms off as a hand alignment might leave it, and
+on an IMU time base a percent or two off).
 "Truth" is the trunk under the IMU (on a compliant mount, not the board: the robot's motion).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -38,6 +39,7 @@ from estimation.evaluation import (
 from estimation.kf_locomotion import mean_peak_amplitude
 from estimation.sensor_model import CalibrationModel
 from estimation.signal import fill_gaps
+from estimation.types import MocapSeries
 
 from ..chain import (
     gravity_free_accel,
@@ -65,7 +67,13 @@ from .results import (
 )
 from .simulate import SimRun
 
-__all__ = ["CheetahAnalysis", "CheetahTraces", "Processing", "analyse_cheetah_run"]
+__all__ = [
+    "CheetahAnalysis",
+    "CheetahTraces",
+    "Processing",
+    "analyse_cheetah_run",
+    "stretched_clock",
+]
 
 FloatArray = NDArray[np.float64]
 _DEFAULT_GAIT_HZ = 2.5  # Gait frequency assumed when a run does not state one, Hz.
@@ -74,6 +82,12 @@ _HIGH_BAND_HZ = 6.0  # The low-pass baseline's cut-off: truth content above it i
 # report aligned by hand (§6.2), and its Table 6.3/6.4 numbers imply an in-phase gain of about
 # 0.53 that a lag of about 30 ms at the trot's 5 Hz gives (cos 54° ≈ 0.59).
 ALIGNMENT_SHIFTS_MS = (-30.0, 20.0, 30.0, 40.0)
+# IMU time-base errors scored besides (%, IMU clock slow against the MoCap): the report took
+# its IMU file as 50 Hz samples (§6.1) and interpolated the MoCap onto them (§6.2), so a chip
+# or driver clock that far off drifts against the MoCap over a run. Estimates: ±1 % is a
+# gyro-referenced MEMS clock over temperature (MPU-60X0 product specification §7.15; the
+# MPU-3050's own figure is not at hand), a polling driver's period can be further off.
+CLOCK_ERRORS_PERCENT = (1.0, 2.0)
 CHAINS = ("kalman_bias_corrected", "bias_corrected_only", "no_correction")
 
 
@@ -286,18 +300,35 @@ def _accel(proc: Processing, sig: _Signals, refs: _Refs, q_ekf: FloatArray) -> _
     return _Accel(lin, a_ref, filtered)
 
 
+def stretched_clock(mocap: MocapSeries, percent: float) -> MocapSeries:
+    """``mocap`` with its clock stretched by ``1 + percent/100`` about the middle of its span.
+
+    Against an IMU whose time base runs ``percent`` slow (its samples taken as exactly
+    ``rate_hz`` apart), the MoCap frames then sit where that IMU would place them: at the
+    middle, where one fitted offset aligns the two, no error; ``percent/100 · T/2`` at the
+    ends of a run of length T.
+    """
+    t = np.asarray(mocap.t_s, dtype=np.float64)
+    mid = 0.5 * (float(t[0]) + float(t[-1]))
+    return replace(mocap, t_s=mid + (t - mid) * (1.0 + 1e-2 * percent))
+
+
 def _shifted(
     run: SimRun, sig: _Signals, refs: _Refs, q_sm: FloatArray, acc: _Accel
 ) -> tuple[ShiftedScores, ...]:
-    """The raw and filtered forward acceleration against MoCap aligned ``shift`` ms off."""
+    """The raw and filtered forward acceleration against MoCap aligned ``shift`` ms off, and
+    against MoCap on a clock that drifts against the IMU's by ``CLOCK_ERRORS_PERCENT``."""
     assert run.mocap is not None
+    cases = [(shift_ms, 0.0) for shift_ms in ALIGNMENT_SHIFTS_MS]
+    cases += [(0.0, pct) for pct in CLOCK_ERRORS_PERCENT]
     out = []
-    for shift_ms in ALIGNMENT_SHIFTS_MS:
+    for shift_ms, pct in cases:
         offset = refs.mocap_offset_s + 1e-3 * shift_ms
-        ref = forward_up(mocap_reference(sig.t, run.mocap, offset, q_sm).accel_s_mps2)[0]
+        mocap = stretched_clock(run.mocap, pct) if pct else run.mocap
+        ref = forward_up(mocap_reference(sig.t, mocap, offset, q_sm).accel_s_mps2)[0]
         scores = _scores({"raw": acc.lin[:, 0], **acc.filtered}, ref, sig.seg)
         raw = scores.pop("raw")
-        out.append(ShiftedScores(shift_ms, raw, FilterScores(**scores)))
+        out.append(ShiftedScores(shift_ms, raw, FilterScores(**scores), pct))
     return tuple(out)
 
 

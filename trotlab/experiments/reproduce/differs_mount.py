@@ -62,6 +62,28 @@ def alignment_text(s: ReproductionSummary) -> str:
         f"{rep.gain:.2f} is a lag of {lag_ms:.0f} ms, and the report aligned its MoCap by hand "
         "(§6.2)."
     )
+    kf = s.table_6_3_mocap.kalman
+    ours_kf = implied_gain(kf.corr.mean, kf.snr_db.mean, kf.rmse.mean)
+    k63 = _T63["kalman"]
+    rep_kf = implied_gain(k63["corr"][0], k63["snr_db"][0], k63["rmse"][0])
+    if finite(ours_kf.gain, rep_kf.gain):
+        out += (
+            f" The Kalman filter, solved the same way: report g = {rep_kf.gain:.2f} and "
+            f"{rep_kf.uncorrelated_rms:.2f} m/s², ours g = {ours_kf.gain:.2f} and "
+            f"{ours_kf.uncorrelated_rms:.2f} m/s²: it removes out-of-band error, so what its "
+            "correlation keeps above the report's is in-phase gain, which only an error in band "
+            "(near 5 Hz: timing, not vibration) takes away."
+        )
+    clock = next((a for a in s.alignment_shifts if a.clock_error_percent == 2.0), None)
+    if clock is not None:
+        f = clock.filters
+        out += (
+            f" With the IMU's time base 2 % slow (off by up to ±"
+            f"{1e-2 * clock.clock_error_percent * published.CHEETAH_RUN_S / 2 * 1e3:.0f} ms at "
+            f"the ends of one of the report's {published.CHEETAH_RUN_S:g} s runs): unfiltered "
+            f"{clock.raw.corr.mean:.2f}, low-pass {f.lowpass.corr.mean:.2f}, median "
+            f"{f.median.corr.mean:.2f}, Kalman {f.kalman.corr.mean:.2f}."
+        )
     if shift is not None:
         f = shift.filters
         out += (

@@ -55,11 +55,23 @@ def mount_table(mount: MountResult) -> Table:
     )
 
 
+def _gain_cell(corr: float, snr_db: float, rmse: float) -> str:
+    g = implied_gain(corr, snr_db, rmse)
+    return f"{fmt(g.gain, 2)} / {fmt(g.uncorrelated_rms, 2)}"
+
+
 def _scores_row(label: str, raw: SignalStats, f: Sequence[SignalStats]) -> tuple[str, ...]:
     cells = [f"{fmt(s.corr.mean, 2)} / {fmt(s.snr_db.mean, 2)} / {fmt(s.rmse.mean, 2)}"
              for s in (raw, *f)]  # fmt: skip
-    g = implied_gain(raw.corr.mean, raw.snr_db.mean, raw.rmse.mean)
-    return (label, *cells, f"{fmt(g.gain, 2)} / {fmt(g.uncorrelated_rms, 2)}")
+    kf = f[-1]
+    return (label, *cells, _gain_cell(raw.corr.mean, raw.snr_db.mean, raw.rmse.mean),
+            _gain_cell(kf.corr.mean, kf.snr_db.mean, kf.rmse.mean))  # fmt: skip
+
+
+def _timing_label(s: ShiftedStats) -> str:
+    if s.clock_error_percent:
+        return f"IMU clock {s.clock_error_percent:g} % slow"
+    return f"MoCap {s.shift_ms:+g} ms"
 
 
 def alignment_table(
@@ -81,20 +93,18 @@ def alignment_table(
     ]
     for s in shifts:
         f = s.filters
-        label = f"MoCap {s.shift_ms:+g} ms"
-        rows.append(_scores_row(label, s.raw, (f.lowpass, f.median, f.kalman)))
+        rows.append(_scores_row(_timing_label(s), s.raw, (f.lowpass, f.median, f.kalman)))
     rep_raw = published.TABLE_6_4["y"]
     rep = [rep_raw] + [{m: published.TABLE_6_3[k][m][0] for m in rep_raw} for k in _FILTERS]
-    g = implied_gain(rep_raw["corr"], rep_raw["snr_db"], rep_raw["rmse"])
     rows.append(
         ("report (aligned by hand)",
          *(f"{r['corr']:.2f} / {r['snr_db']:.2f} / {r['rmse']:.2f}" for r in rep),
-         f"{g.gain:.2f} / {g.uncorrelated_rms:.2f}")
+         *(_gain_cell(r["corr"], r["snr_db"], r["rmse"]) for r in (rep[0], rep[-1])))
     )  # fmt: skip
     return Table(
         key="alignment",
-        title="Forward acceleration vs MoCap with the MoCap alignment shifted (corr / SNR dB / "
-        "RMSE m/s², mean over runs)",
+        title="Forward acceleration vs MoCap with a timing error: the MoCap alignment shifted, "
+        "the IMU's time base off (corr / SNR dB / RMSE m/s², mean over runs)",
         columns=(
             "alignment",
             "unfiltered",
@@ -102,9 +112,13 @@ def alignment_table(
             "median",
             "Kalman",
             "unfiltered: gain g / uncorrelated error (m/s²)",
+            "Kalman: gain g / uncorrelated error (m/s²)",
         ),  # fmt: skip
         rows=tuple(rows),
         note="Positive shift: the MoCap reference taken that much later than the fitted offset. "
-        "g and the error solve corr, SNR and RMSE for est = g·ref + e (e uncorrelated with "
-        "ref); vibration or noise leave g = 1, a lag τ at the trot's 5 Hz gives g ≈ cos 2π·5·τ.",
+        "IMU clock slow: the MoCap clock stretched about the run's middle, so the misalignment "
+        "grows to ε·T/2 at the ends. g and the error solve corr, SNR and RMSE for est = g·ref + "
+        "e (e uncorrelated with ref); vibration or noise leave g = 1, a lag τ at the trot's "
+        "5 Hz gives g ≈ cos 2π·5·τ. Out-of-band vibration is what the Kalman filter removes; "
+        "a timing error it cannot, so its g stays near the unfiltered one.",
     )

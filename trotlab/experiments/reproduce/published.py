@@ -65,6 +65,7 @@ ACCEL_INITIAL_BIAS_TEXT_MPS2: Final = 0.04  # "initial biases do not exceed ±0.
 GYRO_STILL_RECORDINGS: Final = 11  # Still recordings for the gyro bias, ~20 s each (§3.2).
 GYRO_BIAS_SPREAD_DEG_S: Final = {"2000": 0.6, "500": 0.12}  # Section 3.2 / 6.4.
 GAIT_FREQ_HZ: Final = 2.5  # Trot frequency of every cheetah_run (section 6.1).
+CHEETAH_RUN_S: Final = 6.0  # Duration of each cheetah_run, s (Table 6.1).
 MOCAP_RATE_HZ: Final = 250.0  # MoCap frame rate (section 6.1).
 MOCAP_PRECISION_M: Final = 0.001  # MoCap precision "about 1 mm" (section 6.1).
 MOCAP_MEAN_SPEED_MPS: Final = 0.4  # Mean forward speed from MoCap (section 6.3.2).

@@ -322,13 +322,17 @@ class CheetahResult:
 
 @dataclass(frozen=True)
 class ShiftedScores:
-    """Forward-acceleration scores against a MoCap reference shifted in time (one run, or the
-    mean over runs): the fitted IMU–MoCap offset plus ``shift_ms`` (positive: the MoCap
-    reference is taken that much later), as a hand alignment might leave it (report §6.2)."""
+    """Forward-acceleration scores against a MoCap reference with a timing error (one run, or
+    the mean over runs): the fitted IMU–MoCap offset plus ``shift_ms`` (positive: the MoCap
+    reference is taken that much later), as a hand alignment might leave it (report §6.2), or
+    an IMU time base ``clock_error_percent`` off (the IMU's clock taken as exact 50 Hz while it
+    runs that much slow: the MoCap clock stretched by ``1 + ε`` about the run's middle, so
+    the error grows from 0 there to ``ε·T/2`` at the ends)."""
 
     shift_ms: float
     raw: SignalScores
     filters: FilterScores
+    clock_error_percent: float = 0.0
 
 
 # ----------------------------------------------------------------------------- the mount

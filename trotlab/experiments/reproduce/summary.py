@@ -87,12 +87,14 @@ class FilterStats:
 
 @dataclass(frozen=True)
 class ShiftedStats:
-    """Scores against a MoCap aligned ``shift_ms`` off (positive: MoCap later), mean ± std over
+    """Scores against a MoCap aligned ``shift_ms`` off (positive: MoCap later) or with the IMU
+    time base ``clock_error_percent`` off (:class:`~.results.ShiftedScores`), mean ± std over
     runs: the unfiltered forward signal and each filter."""
 
     shift_ms: float
     raw: SignalStats
     filters: FilterStats
+    clock_error_percent: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -163,7 +165,7 @@ class ReproductionSummary:
     ``orient_ekf_presets``: other EKF tunings on orient_run; ``q_tuning``: Figure 6.4's
     comparison on cheetah_run1; ``mount``: the IMU mount's signature on cheetah_run1 (default
     model and rigid); ``alignment_shifts``: Tables 6.3/6.4 against a MoCap aligned off by a
-    few tens of ms.
+    few tens of ms, or with the IMU's time base a percent or two off.
     """
 
     meta: RunMeta
@@ -243,6 +245,7 @@ def _shifted_stats(cheetah: Sequence[CheetahResult]) -> tuple[ShiftedStats, ...]
                 shift_ms=first.shift_ms,
                 raw=_signal_stats([r.raw for r in rows]),
                 filters=_filter_stats([r.filters for r in rows]),
+                clock_error_percent=first.clock_error_percent,
             )
         )
     return tuple(out)
