@@ -16,9 +16,8 @@ from __future__ import annotations
 import sys
 from dataclasses import replace
 
-import numpy as np
 from realism2_scan import parse_seeds
-from realism3_shift import FILTERS, decompose, est_log
+from realism3_shift import FILTERS, decompose, est_log, mean_line
 
 from estimation.evaluation import EvaluationOptions, evaluate_log
 from estimation.logio import read_log
@@ -42,13 +41,7 @@ def main() -> None:
                             *decompose(f["kalman"])])  # fmt: skip
                 print(f"{text:22} eps {100 * e:4.1f}% seed {seed:4d} " + " ".join(
                     f"{k} {f[k].corr:.3f}" for k in FILTERS), flush=True)  # fmt: skip
-            a = np.array(rows)
-            order = int(np.sum((a[:, 0] < a[:, 2]) & (a[:, 2] < a[:, 3])))
-            print(f"{text:22} eps {100 * e:4.1f}% MEAN " + " ".join(
-                f"{k} {m:.3f}±{sd:.2f}"
-                for k, m, sd in zip(FILTERS, a.mean(0), a.std(0), strict=False)) +
-                " | raw g {:.2f} e {:.2f} | KF g {:.2f} e {:.2f}".format(*tuple(a.mean(0)[4:])) +
-                f" | order {order}/{len(seeds)}", flush=True)  # fmt: skip
+            print(f"{text:22} eps {100 * e:4.1f}% MEAN " + mean_line(rows), flush=True)
 
 
 if __name__ == "__main__":

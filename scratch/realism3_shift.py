@@ -40,6 +40,17 @@ def decompose(s) -> tuple[float, float]:
     return g, math.sqrt(k) * g * s.rmse / math.sqrt(r)
 
 
+def mean_line(rows: list[list[float]]) -> str:
+    """Mean ± std of each filter's corr, mean (g, e) of raw and KF, and the order count, of
+    rows ``[raw, lowpass, median, kalman, g_raw, e_raw, g_kf, e_kf]``."""
+    a = np.array(rows)
+    order = int(np.sum((a[:, 0] < a[:, 2]) & (a[:, 2] < a[:, 3])))
+    m, sd = a.mean(0), a.std(0)
+    corr = " ".join(f"{k} {m[i]:.3f}±{sd[i]:.2f}" for i, k in enumerate(FILTERS))
+    g = " | raw g {:.2f} e {:.2f} | KF g {:.2f} e {:.2f}".format(*m[4:])
+    return corr + g + f" | order {order}/{len(rows)}"
+
+
 def est_log(seed: int, text: str) -> Path:
     folder = LOGS / text
     folder.mkdir(parents=True, exist_ok=True)
@@ -69,13 +80,7 @@ def main() -> None:
                 print(f"{text:22} shift {sh:5.1f} seed {s:4d} " + " ".join(
                     f"{k} {fa[k].corr:.3f}" for k in FILTERS) + " | raw g {:.2f} e {:.2f} | "
                     "KF g {:.2f} e {:.2f}".format(*tuple(rows[-1][4:])), flush=True)  # fmt: skip
-            a = np.array(rows)
-            order = int(np.sum((a[:, 0] < a[:, 2]) & (a[:, 2] < a[:, 3])))
-            print(f"{text:22} shift {sh:5.1f} MEAN " + " ".join(
-                f"{k} {m:.3f}±{sd:.2f}"
-                for k, m, sd in zip(FILTERS, a.mean(0), a.std(0), strict=False)) +
-                " | raw g {:.2f} e {:.2f} | KF g {:.2f} e {:.2f}".format(*tuple(a.mean(0)[4:])) +
-                f" | order {order}/{len(seeds)}", flush=True)  # fmt: skip
+            print(f"{text:22} shift {sh:5.1f} MEAN " + mean_line(rows), flush=True)
 
 
 if __name__ == "__main__":
