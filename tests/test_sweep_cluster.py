@@ -167,3 +167,19 @@ def test_local_workers_run_without_the_profiler():
 
     with local_cluster(1) as cluster, Client(cluster) as client:
         assert list(client.run(enabled).values()) == [False]
+
+
+def test_local_workers_start_without_the_malloc_trim_setting(monkeypatch):
+    """Dask's MALLOC_TRIM_THRESHOLD_=65536 costs a worker's run loop ~40 % in page faults
+    (engine._LOCAL_WORKER_CONFIG); the thread limits of the same table stay."""
+    from distributed import Client
+
+    from trotlab.experiments.sweep.engine import local_cluster
+
+    monkeypatch.delenv("MALLOC_TRIM_THRESHOLD_", raising=False)
+
+    def environ() -> tuple[str | None, str | None]:
+        return os.environ.get("MALLOC_TRIM_THRESHOLD_"), os.environ.get("OMP_NUM_THREADS")
+
+    with local_cluster(1) as cluster, Client(cluster) as client:
+        assert list(client.run(environ).values()) == [(None, "1")]

@@ -58,17 +58,30 @@ def warm_up() -> int:
     return os.getpid()
 
 
-# Dask's statistical profiler samples each busy worker thread's stack every 10 ms; on the
-# Python-heavy MuJoCo loop that cost 40-60 % of a run (`trotlab bench sweep --duration 20`,
-# one worker: 18.2 s with it, 11.4 s without, 8.3 s in-process). Local workers run without it
-# (the dashboard's profile page stays empty); for hand-started workers see docs/SWEEPS.md.
-_LOCAL_WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
+# Two Dask defaults cost the Python-heavy run loop on a worker, measured against the same runs
+# called in the driver (docs/SWEEPS.md, "Speed"); local workers run without both:
+# - the statistical profiler samples each busy worker thread's stack every 10 ms: 40-60 % of a
+#   run (`trotlab bench sweep --duration 20`, one worker: 18.2 s with it, 11.4 s without);
+# - the nanny starts workers with MALLOC_TRIM_THRESHOLD_=65536 (``pre-spawn-environ``, to hand
+#   freed memory back to the OS). Setting it at all turns off glibc's sliding mmap threshold, so
+#   every array over 128 KiB is a fresh mmap, zero-filled page by page: 4 runs of 20 s cost the
+#   worker 432 000 minor page faults instead of 7 000, 1.1 s of system time instead of 0.04 s and
+#   5.0 s of CPU instead of 3.6 s (3.5 s in the driver), +40 %. Unset (None), the workers
+#   allocate as the driver does and glibc keeps freed blocks for reuse: a worker's peak RSS
+#   389 MiB after 8 runs, 395 MiB after 24 (364 MiB with the trim), it does not grow with the
+#   runs. The thread limits of the same table (OMP/MKL/OPENBLAS_NUM_THREADS=1) stay.
+# For hand-started workers see docs/SWEEPS.md.
+_LOCAL_WORKER_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+}
 
 
 @contextlib.contextmanager
 def local_cluster(n_workers: int) -> Iterator[Any]:
     """A :class:`distributed.LocalCluster` of ``n_workers`` single-threaded worker processes
-    without the statistical profiler, its HTTP endpoint on a free port."""
+    without the statistical profiler and without Dask's malloc trim setting
+    (``_LOCAL_WORKER_CONFIG``), its HTTP endpoint on a free port."""
     import dask
     from distributed import LocalCluster
 
