@@ -28,6 +28,12 @@ def _handler(args: argparse.Namespace) -> int:
     )
     print(f"overhead per run vs in-process  : {100 * res['overhead']:+.1f} %   (target <= "
           f"{100 * res['target_overhead']:.0f} %)")  # fmt: skip
+    print(f"  of which in the worker {100 * res['compute_overhead']:+.1f} %, dispatch "
+          f"{1000 * res['dispatch_s_per_run']:.1f} ms per run; CPU overhead "
+          f"{100 * res['overhead_cpu']:+.1f} %")  # fmt: skip
+    print(f"2 workers: ratio without dispatch or tail {res['ratio_limit_busiest_worker']:.3f}, "
+          f"CPU per run {100 * res['contention_cpu']:+.1f} % vs 1 worker; load "
+          f"{res['load_avg'][0]:.2f} -> {res['load_avg'][1]:.2f} on {res['cpu_count']} cores")
     return 0
 
 

@@ -70,10 +70,15 @@ def warm_up() -> int:
 #   allocate as the driver does and glibc keeps freed blocks for reuse: a worker's peak RSS
 #   389 MiB after 8 runs, 395 MiB after 24 (364 MiB with the trim), it does not grow with the
 #   runs. The thread limits of the same table (OMP/MKL/OPENBLAS_NUM_THREADS=1) stay.
+# And the event-loop tick, which only measures how late the loop is (an "unresponsive" log line
+# after 3 s), runs each second instead of each 20 ms: idle, a worker then costs 0.65 % of a core
+# instead of 1.7 %, the driver (scheduler, nannies) 1.6 % instead of 3.1 % - CPU that 2 busy
+# workers on 2 cores would lose.
 # For hand-started workers see docs/SWEEPS.md.
 _LOCAL_WORKER_CONFIG = {
     "distributed.worker.profile.enabled": False,
     "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+    "distributed.admin.tick.interval": "1s",
 }
 
 
