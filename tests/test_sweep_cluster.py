@@ -15,6 +15,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from trotlab.cli import main
+from trotlab.experiments.sweep.engine import worker_environ
 
 # 8 runs: 2 seeds × 2 IMU rates × 2 EKF parameter sets; 200 Hz with 5 ms jitter is invalid, so
 # the 200 Hz runs are recorded failures (a run that raises does not stop the sweep).
@@ -55,11 +56,12 @@ def scheduler(tmp_path_factory):
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=ENV)]  # fmt: skip
     try:
         _wait_for(sched_file.exists, 60, "the scheduler file")
+        worker_env = {**ENV, **worker_environ()}  # the local workers' settings (docs/SWEEPS.md)
         for _ in range(2):
             procs.append(subprocess.Popen(
                 [str(dask), "worker", "--scheduler-file", str(sched_file), "--nthreads", "1",
                  "--no-dashboard", "--death-timeout", "30"],
-                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=ENV))  # fmt: skip
+                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=worker_env))  # fmt: skip
         with Client(scheduler_file=str(sched_file), timeout=30) as client:
             client.wait_for_workers(2, timeout=60)
             address = client.scheduler.address
@@ -167,6 +169,32 @@ def test_local_workers_run_without_the_profiler():
 
     with local_cluster(1) as cluster, Client(cluster) as client:
         assert list(client.run(enabled).values()) == [False]
+
+
+def test_hand_started_workers_with_worker_environ_match_local_ones(scheduler):
+    """docs/SWEEPS.md: ``dask worker`` with engine.worker_environ() runs like a local worker."""
+    from distributed import Client
+
+    from trotlab.experiments.sweep.engine import local_cluster
+
+    def _worker_settings() -> tuple[object, ...]:  # nested: pickled by value, not by module
+        import os
+
+        import dask
+
+        return (
+            dask.config.get("distributed.worker.profile.enabled"),
+            dask.config.get("distributed.admin.tick.interval"),
+            os.environ.get("MALLOC_TRIM_THRESHOLD_"),
+            os.environ.get("OMP_NUM_THREADS"),
+        )
+
+    with local_cluster(1) as cluster, Client(cluster) as client:
+        local = list(client.run(_worker_settings).values())
+    with Client(scheduler, timeout=30) as client:
+        remote = list(client.run(_worker_settings).values())
+    assert local == [(False, "1s", None, "1")]
+    assert remote == local * 2
 
 
 def test_local_workers_start_without_the_malloc_trim_setting(monkeypatch):

@@ -36,7 +36,7 @@ from .spec import RunPoint, SweepSpec
 from .study import _one_line, _row, physics_or_error, run_point
 from .table import schema, write_fragment
 
-__all__ = ["SweepOutcome", "connect", "run_sweep", "warm_up"]
+__all__ = ["SweepOutcome", "connect", "run_sweep", "warm_up", "worker_environ"]
 
 DEFAULT_TIMEOUT_S = 10.0
 
@@ -74,12 +74,28 @@ def warm_up() -> int:
 # after 3 s), runs each second instead of each 20 ms: idle, a worker then costs 0.65 % of a core
 # instead of 1.7 %, the driver (scheduler, nannies) 1.6 % instead of 3.1 % - CPU that 2 busy
 # workers on 2 cores would lose.
-# For hand-started workers see docs/SWEEPS.md.
+# Hand-started workers get the same from worker_environ() (docs/SWEEPS.md).
 _LOCAL_WORKER_CONFIG = {
     "distributed.worker.profile.enabled": False,
     "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
     "distributed.admin.tick.interval": "1s",
 }
+_ENVIRON_KEYS = (
+    "distributed.worker.profile.enabled",
+    "distributed.nanny.pre-spawn-environ",  # a table: set whole, Dask lowercases env keys
+    "distributed.admin.tick.interval",
+)
+
+
+def worker_environ() -> dict[str, str]:
+    """The ``DASK_*`` environment variables that give workers started by hand (``dask
+    worker``) the settings of the local cluster's workers (``_LOCAL_WORKER_CONFIG``)."""
+    import dask
+    import distributed  # noqa: F401 - loads the defaults the settings amend
+
+    with dask.config.set(_LOCAL_WORKER_CONFIG):  # repr inside: get returns the live table
+        return {"DASK_" + k.upper().replace(".", "__").replace("-", "_"): repr(dask.config.get(k))
+                for k in _ENVIRON_KEYS}  # fmt: skip
 
 
 @contextlib.contextmanager
