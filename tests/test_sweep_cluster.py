@@ -211,3 +211,24 @@ def test_local_workers_start_without_the_malloc_trim_setting(monkeypatch):
 
     with local_cluster(1) as cluster, Client(cluster) as client:
         assert list(client.run(environ).values()) == [(None, "1")]
+
+
+def test_task_graph_shares_physics_only_between_runs(tmp_path):
+    """Runs of one physics key depend on one physics task; a key with one run is one task."""
+    from distributed import Client, get_task_stream
+
+    from trotlab.experiments.sweep.engine import local_cluster, run_sweep
+    from trotlab.experiments.sweep.outdir import prepare
+    from trotlab.experiments.sweep.spec import expand, parse_spec
+
+    cases = [({"seed": 0, "imu.rate_hz": [50.0, 100.0]}, 1), ({"seed": [0, 1]}, 0)]
+    with local_cluster(1) as cluster, Client(cluster) as client:
+        for i, (factors, n_physics) in enumerate(cases):
+            spec = parse_spec({"estimators": ["gyro"], "factors": {**factors, "duration_s": 0.6}})
+            points = expand(spec)
+            out = prepare(tmp_path / f"out{i}", spec, "", len(points), force=False)
+            with get_task_stream(client) as ts:
+                outcome = run_sweep(client, spec, points, out)
+            keys = sorted(str(t["key"]).split("-")[0] for t in ts.data)
+            assert outcome.n_done == 2 and outcome.n_failed == 0
+            assert keys == ["physics"] * n_physics + ["run"] * 2

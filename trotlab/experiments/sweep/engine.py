@@ -12,7 +12,8 @@ once, when it joins (:func:`warm_up`), not per run.
 Task graph (:func:`run_sweep`): one task per physics key (:func:`~.study.physics_or_error`:
 the MuJoCo run, once) and one task per run depending on it (:func:`~.study.run_point`), so
 Dask runs a run where its physics already sits and the simulation is shared by every run that
-only changes sensor or estimator factors. Runs whose fragment exists are not submitted.
+only changes sensor or estimator factors; a key with a single run is that run's task alone.
+Runs whose fragment exists are not submitted.
 
 Results are streamed: the driver takes each run's rows as it completes
 (:class:`distributed.as_completed`), writes its fragment and lets the future go, so its memory
@@ -198,7 +199,10 @@ def run_sweep(
     pending = as_completed()
     point_of: dict[str, RunPoint] = {}
     for key, runs in by_key.items():
-        phys = client.submit(physics_or_error, key, pure=False, key=f"physics-{runs[0].run_id}")
+        # A key with one run is one task: the run simulates it itself (study.physics), which
+        # halves the scheduler round trips of a sweep over seeds alone; the rows are the same.
+        phys = (client.submit(physics_or_error, key, pure=False, key=f"physics-{runs[0].run_id}")
+                if len(runs) > 1 else None)  # fmt: skip
         for p in runs:
             fut = client.submit(run_point, p, spec.estimators, spec.metrics, spec.skip_s, phys,
                                 pure=False, key=f"run-{p.run_id}")  # fmt: skip
