@@ -26,12 +26,15 @@ any run: a sweep pays them once, not per run.
 Dask's task stream, against the direct wall: how fast a run is inside a worker process) and
 ``dispatch_s_per_run`` (1-worker wall − compute: submitting, scheduling, sending results,
 writing fragments, per run). CPU times (``cpu``: the worker processes' user + system time
-over the sweep, the driver's during the direct runs) are what a loaded machine changes least:
-``overhead_cpu`` is that ratio − 1. Two figures explain a ``ratio`` below 2:
-``ratio_limit_busiest_worker`` (1-worker wall / the busier worker's compute time on 2 workers:
-the ratio with no dispatch and no idle tail; 8 equal runs are 4 per worker, ``runs_per_worker``
-says whether they were) and ``contention_cpu`` (CPU time of the 8 runs on 2 workers / on 1
-worker − 1: what running two at once costs each, from the machine, not the engine).
+over the sweep, all their threads; the calling thread's during the direct runs) are what a
+loaded machine changes least: ``overhead_cpu`` is that ratio − 1.
+
+Two figures explain a ``ratio`` below 2: ``ratio_limit_busiest_worker`` (1-worker wall / the
+busier worker's compute time on 2 workers: the ratio without dispatch and without an idle
+tail; 8 equal runs are 4 per worker, ``runs_per_worker`` says whether they were) and
+``contention_cpu`` (CPU time of the 8 runs on 2 workers / on 1 worker − 1: what running two
+at once costs each run, from the machine, not the engine).
+
 ``samples`` holds every repeat, ``spread`` each setting's (max − min) / min wall, ``load_avg``
 the 1-min load before and after, ``environ`` the thread and malloc variables of each setting's
 processes. Both clusters stay up for the whole measurement (interleaving); an idle local
@@ -88,9 +91,10 @@ class Usage:
                      self.minor_faults + other.minor_faults)  # fmt: skip
 
 
-def process_usage() -> Usage:
-    """This process's resource use so far (all its threads)."""
-    r = resource.getrusage(resource.RUSAGE_SELF)
+def process_usage(who: int = resource.RUSAGE_SELF) -> Usage:
+    """This process's resource use so far: all its threads, or the calling thread alone with
+    ``who=resource.RUSAGE_THREAD``."""
+    r = resource.getrusage(who)
     return Usage(r.ru_utime + r.ru_stime, r.ru_stime, r.ru_minflt)
 
 
@@ -104,7 +108,8 @@ class Timing:
 
     Attributes:
         wall_s: wall time of the set, s.
-        cpu: resource use of the processes that ran the runs (this one, or the workers).
+        cpu: resource use of what ran the runs: the worker processes (all their threads), or
+            for the direct setting the calling thread (the runs are single-threaded).
         compute_s: the tasks' compute time summed over the workers (Dask's task stream), s;
             the wall time for the direct setting.
         busy_s: compute time per worker, s (the direct setting: one entry).
@@ -127,12 +132,14 @@ def _spec(duration_s: float) -> Any:
 
 
 def _direct(spec: Any) -> Timing:
+    # The runs' own thread: the idle clusters' scheduler and nannies are other threads here.
     study.physics.cache_clear()
-    u0, t0 = process_usage(), time.perf_counter()
+    u0, d0, t0 = process_usage(resource.RUSAGE_THREAD), time.process_time(), time.perf_counter()
     for p in expand(spec):
         study.run_point(p, spec.estimators, spec.metrics, spec.skip_s)
-    wall, use = time.perf_counter() - t0, process_usage() - u0
-    return Timing(wall, use, wall, (wall,), (N_RUNS,), use.cpu_s)
+    wall, driver = time.perf_counter() - t0, time.process_time() - d0
+    use = process_usage(resource.RUSAGE_THREAD) - u0
+    return Timing(wall, use, wall, (wall,), (N_RUNS,), driver)
 
 
 def _workers_usage(client: Any) -> Usage:
