@@ -15,6 +15,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from trotlab.cli import main
+from trotlab.experiments.sweep.engine import worker_environ
 
 # 8 runs: 2 seeds × 2 IMU rates × 2 EKF parameter sets; 200 Hz with 5 ms jitter is invalid, so
 # the 200 Hz runs are recorded failures (a run that raises does not stop the sweep).
@@ -55,11 +56,12 @@ def scheduler(tmp_path_factory):
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=ENV)]  # fmt: skip
     try:
         _wait_for(sched_file.exists, 60, "the scheduler file")
+        worker_env = {**ENV, **worker_environ()}  # the local workers' settings (docs/SWEEPS.md)
         for _ in range(2):
             procs.append(subprocess.Popen(
                 [str(dask), "worker", "--scheduler-file", str(sched_file), "--nthreads", "1",
                  "--no-dashboard", "--death-timeout", "30"],
-                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=ENV))  # fmt: skip
+                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=worker_env))  # fmt: skip
         with Client(scheduler_file=str(sched_file), timeout=30) as client:
             client.wait_for_workers(2, timeout=60)
             address = client.scheduler.address
@@ -167,3 +169,66 @@ def test_local_workers_run_without_the_profiler():
 
     with local_cluster(1) as cluster, Client(cluster) as client:
         assert list(client.run(enabled).values()) == [False]
+
+
+def test_hand_started_workers_with_worker_environ_match_local_ones(scheduler):
+    """docs/SWEEPS.md: ``dask worker`` with engine.worker_environ() runs like a local worker."""
+    from distributed import Client
+
+    from trotlab.experiments.sweep.engine import local_cluster
+
+    def _worker_settings() -> tuple[object, ...]:  # nested: pickled by value, not by module
+        import os
+
+        import dask
+
+        return (
+            dask.config.get("distributed.worker.profile.enabled"),
+            dask.config.get("distributed.admin.tick.interval"),
+            os.environ.get("MALLOC_TRIM_THRESHOLD_"),
+            os.environ.get("OMP_NUM_THREADS"),
+        )
+
+    with local_cluster(1) as cluster, Client(cluster) as client:
+        local = list(client.run(_worker_settings).values())
+    with Client(scheduler, timeout=30) as client:
+        remote = list(client.run(_worker_settings).values())
+    assert local == [(False, "1s", None, "1")]
+    assert remote == local * 2
+
+
+def test_local_workers_start_without_the_malloc_trim_setting(monkeypatch):
+    """Dask's MALLOC_TRIM_THRESHOLD_=65536 costs a worker's run loop ~40 % in page faults
+    (engine._LOCAL_WORKER_CONFIG); the thread limits of the same table stay."""
+    from distributed import Client
+
+    from trotlab.experiments.sweep.engine import local_cluster
+
+    monkeypatch.delenv("MALLOC_TRIM_THRESHOLD_", raising=False)
+
+    def environ() -> tuple[str | None, str | None]:
+        return os.environ.get("MALLOC_TRIM_THRESHOLD_"), os.environ.get("OMP_NUM_THREADS")
+
+    with local_cluster(1) as cluster, Client(cluster) as client:
+        assert list(client.run(environ).values()) == [(None, "1")]
+
+
+def test_task_graph_shares_physics_only_between_runs(tmp_path):
+    """Runs of one physics key depend on one physics task; a key with one run is one task."""
+    from distributed import Client, get_task_stream
+
+    from trotlab.experiments.sweep.engine import local_cluster, run_sweep
+    from trotlab.experiments.sweep.outdir import prepare
+    from trotlab.experiments.sweep.spec import expand, parse_spec
+
+    cases = [({"seed": 0, "imu.rate_hz": [50.0, 100.0]}, 1), ({"seed": [0, 1]}, 0)]
+    with local_cluster(1) as cluster, Client(cluster) as client:
+        for i, (factors, n_physics) in enumerate(cases):
+            spec = parse_spec({"estimators": ["gyro"], "factors": {**factors, "duration_s": 0.6}})
+            points = expand(spec)
+            out = prepare(tmp_path / f"out{i}", spec, "", len(points), force=False)
+            with get_task_stream(client) as ts:
+                outcome = run_sweep(client, spec, points, out)
+            keys = sorted(str(t["key"]).split("-")[0] for t in ts.data)
+            assert outcome.n_done == 2 and outcome.n_failed == 0
+            assert keys == ["physics"] * n_physics + ["run"] * 2

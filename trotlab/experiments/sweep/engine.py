@@ -12,7 +12,8 @@ once, when it joins (:func:`warm_up`), not per run.
 Task graph (:func:`run_sweep`): one task per physics key (:func:`~.study.physics_or_error`:
 the MuJoCo run, once) and one task per run depending on it (:func:`~.study.run_point`), so
 Dask runs a run where its physics already sits and the simulation is shared by every run that
-only changes sensor or estimator factors. Runs whose fragment exists are not submitted.
+only changes sensor or estimator factors; a key with a single run is that run's task alone.
+Runs whose fragment exists are not submitted.
 
 Results are streamed: the driver takes each run's rows as it completes
 (:class:`distributed.as_completed`), writes its fragment and lets the future go, so its memory
@@ -36,7 +37,7 @@ from .spec import RunPoint, SweepSpec
 from .study import _one_line, _row, physics_or_error, run_point
 from .table import schema, write_fragment
 
-__all__ = ["SweepOutcome", "connect", "run_sweep", "warm_up"]
+__all__ = ["SweepOutcome", "connect", "run_sweep", "warm_up", "worker_environ"]
 
 DEFAULT_TIMEOUT_S = 10.0
 
@@ -58,17 +59,51 @@ def warm_up() -> int:
     return os.getpid()
 
 
-# Dask's statistical profiler samples each busy worker thread's stack every 10 ms; on the
-# Python-heavy MuJoCo loop that cost 40-60 % of a run (`trotlab bench sweep --duration 20`,
-# one worker: 18.2 s with it, 11.4 s without, 8.3 s in-process). Local workers run without it
-# (the dashboard's profile page stays empty); for hand-started workers see docs/SWEEPS.md.
-_LOCAL_WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
+# Two Dask defaults cost the Python-heavy run loop on a worker, measured against the same runs
+# called in the driver (docs/SWEEPS.md, "Speed"); local workers run without both:
+# - the statistical profiler samples each busy worker thread's stack every 10 ms: 40-60 % of a
+#   run (`trotlab bench sweep --duration 20`, one worker: 18.2 s with it, 11.4 s without);
+# - the nanny starts workers with MALLOC_TRIM_THRESHOLD_=65536 (``pre-spawn-environ``, to hand
+#   freed memory back to the OS). Setting it at all turns off glibc's sliding mmap threshold, so
+#   every array over 128 KiB is a fresh mmap, zero-filled page by page: 4 runs of 20 s cost the
+#   worker 432 000 minor page faults instead of 7 000, 1.1 s of system time instead of 0.04 s and
+#   5.0 s of CPU instead of 3.6 s (3.5 s in the driver), +40 %. Unset (None), the workers
+#   allocate as the driver does and glibc keeps freed blocks for reuse: a worker's peak RSS
+#   389 MiB after 8 runs, 395 MiB after 24 (364 MiB with the trim), it does not grow with the
+#   runs. The thread limits of the same table (OMP/MKL/OPENBLAS_NUM_THREADS=1) stay.
+# And the event-loop tick, which only measures how late the loop is (an "unresponsive" log line
+# after 3 s), runs each second instead of each 20 ms: idle, a worker then costs 0.65 % of a core
+# instead of 1.7 %, the driver (scheduler, nannies) 1.6 % instead of 3.1 % - CPU that 2 busy
+# workers on 2 cores would lose.
+# Hand-started workers get the same from worker_environ() (docs/SWEEPS.md).
+_LOCAL_WORKER_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+    "distributed.admin.tick.interval": "1s",
+}
+_ENVIRON_KEYS = (
+    "distributed.worker.profile.enabled",
+    "distributed.nanny.pre-spawn-environ",  # a table: set whole, Dask lowercases env keys
+    "distributed.admin.tick.interval",
+)
+
+
+def worker_environ() -> dict[str, str]:
+    """The ``DASK_*`` environment variables that give workers started by hand (``dask
+    worker``) the settings of the local cluster's workers (``_LOCAL_WORKER_CONFIG``)."""
+    import dask
+    import distributed  # noqa: F401 - loads the defaults the settings amend
+
+    with dask.config.set(_LOCAL_WORKER_CONFIG):  # repr inside: get returns the live table
+        return {"DASK_" + k.upper().replace(".", "__").replace("-", "_"): repr(dask.config.get(k))
+                for k in _ENVIRON_KEYS}  # fmt: skip
 
 
 @contextlib.contextmanager
 def local_cluster(n_workers: int) -> Iterator[Any]:
     """A :class:`distributed.LocalCluster` of ``n_workers`` single-threaded worker processes
-    without the statistical profiler, its HTTP endpoint on a free port."""
+    without the statistical profiler and without Dask's malloc trim setting
+    (``_LOCAL_WORKER_CONFIG``), its HTTP endpoint on a free port."""
     import dask
     from distributed import LocalCluster
 
@@ -164,7 +199,10 @@ def run_sweep(
     pending = as_completed()
     point_of: dict[str, RunPoint] = {}
     for key, runs in by_key.items():
-        phys = client.submit(physics_or_error, key, pure=False, key=f"physics-{runs[0].run_id}")
+        # A key with one run is one task: the run simulates it itself (study.physics), which
+        # halves the scheduler round trips of a sweep over seeds alone; the rows are the same.
+        phys = (client.submit(physics_or_error, key, pure=False, key=f"physics-{runs[0].run_id}")
+                if len(runs) > 1 else None)  # fmt: skip
         for p in runs:
             fut = client.submit(run_point, p, spec.estimators, spec.metrics, spec.skip_s, phys,
                                 pure=False, key=f"run-{p.run_id}")  # fmt: skip
