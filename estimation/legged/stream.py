@@ -196,14 +196,25 @@ class LeggedStream:
         return joints, trust
 
     def on_imu(
-        self, t_s: float, gyro_rad_s: ArrayLike, accel_mps2: ArrayLike
+        self,
+        t_s: float,
+        gyro_rad_s: ArrayLike,
+        accel_mps2: ArrayLike,
+        joints_rad: ArrayLike | None = None,
     ) -> LeggedEstimate | None:
         """One IMU read stamped ``t_s`` (NaN rows for a read that returned nothing); the
-        filter's estimate, or None while fewer than two frames have been sent."""
+        filter's estimate, or None while fewer than two frames have been sent.
+
+        ``joints_rad`` (8,): measured joint angles at the read (encoders, servo order); they
+        replace the commanded set-points and the deflection profile (the trust still comes
+        from the CPG phase).
+        """
         if self._n < 2:
             return None
         dt = self._period_s if self._t_prev is None else float(t_s) - self._t_prev
         self._t_prev = float(t_s)
         joints, trust = self._legs(float(t_s))
+        if joints_rad is not None:
+            joints = np.asarray(joints_rad, dtype=np.float64)
         self.latest = self.ekf.update(gyro_rad_s, accel_mps2, dt, joints, trust)
         return self.latest

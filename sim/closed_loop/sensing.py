@@ -27,6 +27,7 @@ from numpy.typing import NDArray
 
 from estimation.conventions import quat_to_rpy
 from estimation.estimators.legged import DEFAULT_PROFILE
+from estimation.legged.contact import ContactParams
 from estimation.legged.joints import DeflectionProfile
 from estimation.legged.params import LeggedEkfParams
 from estimation.legged.results import LeggedEstimate
@@ -35,12 +36,13 @@ from estimation.legged.stream import LeggedStream
 from ..imu import ImuSimResult
 from ..imu_params import ImuParams, preset
 from ..imu_stream import ImuReads, ImuStream, planned_times
-from ..world import World
+from ..world import TRUTH_JOINTS, World
 from .feedback import Observation
 
 __all__ = ["EstimateFeedback", "observation_of"]
 
 _IMU_SENSORS = ("imu_gyro", "imu_accel", "imu_quat")
+_ENCODER_NOISE_RAD = math.radians(0.5)  # issue 11's encoders
 
 
 def observation_of(est: LeggedEstimate, t_s: float, t_est_s: float) -> Observation:
@@ -68,7 +70,11 @@ class EstimateFeedback:
         seed: the run's seed (the IMU draws from ``default_rng([seed, 1])``).
         nstep: physics steps the run will make.
         imu_params: IMU parameters (default the ``seed_2012`` preset).
-        filter_params: legged-filter tuning (default: commanded angles).
+        filter_params: legged-filter tuning (default: commanded angles, or
+            :meth:`~estimation.legged.params.LeggedEkfParams.encoders` with ``encoders``).
+        encoders: the filter reads the joint angles (the truth's, 0.5° noise, at each IMU
+            read's true time; ``default_rng([seed, 3])``) instead of the commanded set-points,
+            with the encoder contact windows: a robot with joint encoders.
     """
 
     mode = "estimate"
@@ -81,6 +87,7 @@ class EstimateFeedback:
         nstep: int,
         imu_params: ImuParams | None = None,
         filter_params: LeggedEkfParams | None = None,
+        encoders: bool = False,
     ) -> None:
         params = imu_params if imu_params is not None else preset("seed_2012")
         self.imu = ImuStream(
@@ -88,11 +95,29 @@ class EstimateFeedback:
             params,
             np.random.default_rng([int(seed), 1]),
         )
-        self.filter = LeggedStream(
-            filter_params,
-            profile=DeflectionProfile.load(str(DEFAULT_PROFILE)),
-            rate_hz=float(params.rate_hz),
-        )
+        self.encoders = bool(encoders)
+        if self.encoders:
+            self.filter = LeggedStream(
+                filter_params if filter_params is not None else LeggedEkfParams.encoders(),
+                contact=ContactParams.for_encoders(),
+                rate_hz=float(params.rate_hz),
+            )
+            # Every row's servo-driven joint angles (an in-loop run is short, ≤ 2 min), read
+            # at each IMU read's true time with 0.5° white noise (as scratch/legged_eval.py).
+            names = list(TRUTH_JOINTS)
+            slices = world.joint_pos_slices
+            self._joint_cols = np.array(
+                [slices[names.index(n)].start for n in self.filter.description.servo_order]
+            )
+            self._joints = np.empty((int(nstep), len(self._joint_cols)))
+            self._joint_rows = 0
+            self._encoder_rng = np.random.default_rng([int(seed), 3])
+        else:
+            self.filter = LeggedStream(
+                filter_params,
+                profile=DeflectionProfile.load(str(DEFAULT_PROFILE)),
+                rate_hz=float(params.rate_hz),
+            )
         self._dt_s = world.dt_s
         self._nstep = int(nstep)
         # The truth columns the IMU reads, in one fancy index: gyro (3), accel (3), q_ws (4).
@@ -120,6 +145,10 @@ class EstimateFeedback:
         driver's next read is due (the IMU has nothing to hand out before), then go to the
         in-loop IMU together: the same reads, fewer calls."""
         self._pending.append(rows[:, self._cols].copy())
+        if self.encoders:
+            k = rows.shape[0]
+            self._joints[self._joint_rows : self._joint_rows + k] = rows[:, self._joint_cols]
+            self._joint_rows += k
         t_now = float(rows[-1, self._clock]) + self._dt_s
         if t_now >= self._next_read_s or self.imu.rows_seen + self._pending_rows() >= self._nstep:
             self._flush(t_now)
