@@ -341,6 +341,37 @@ class Cpg:
         """Oscillator amplitudes r (4,), dimensionless (0 standing, 1 full gait)."""
         return self.buf[_AMP : _AMP + 4].copy()
 
+    @property
+    def frequency_hz(self) -> float:
+        """Current gait frequency f, Hz (the params' until :meth:`set_frequency_hz`)."""
+        return float(self.buf[_OMEGA] / (2.0 * math.pi))
+
+    def set_frequency_hz(self, frequency_hz: float) -> None:
+        """Change the gait frequency from the next :meth:`step` on (the phases stay
+        continuous: only their rate changes). A closed-loop controller's handle.
+
+        Raises:
+            ValueError: outside (0, 20] Hz, the range :class:`CpgParams` accepts.
+        """
+        if not 0.0 < frequency_hz <= 20.0:
+            raise ValueError(f"frequency_hz must be in (0, 20], got {frequency_hz}")
+        self.buf[_OMEGA] = 2.0 * math.pi * frequency_hz
+
+    @property
+    def hip_amplitude_rad(self) -> float:
+        """Current hip amplitude A_hip, rad."""
+        return float(self.buf[_HIP_AMP])
+
+    def set_hip_amplitude_rad(self, amplitude_rad: float) -> None:
+        """Change the hip amplitude A_hip from the next set-points on.
+
+        Raises:
+            ValueError: negative amplitude.
+        """
+        if not amplitude_rad >= 0.0:
+            raise ValueError(f"hip amplitude must be >= 0, got {amplitude_rad}")
+        self.buf[_HIP_AMP] = amplitude_rad
+
     def step(self, dt_s: float) -> NDArray[np.float64]:
         """Advance the oscillators by ``dt_s`` and return the 8 set-points (rad).
 
