@@ -33,6 +33,7 @@ _COMMAND_MODULES = (
     "render",
     "sweep",
     "tune",
+    "closed_loop",
 )
 # Modules that contribute `trotlab bench TARGET` sub-commands.
 _BENCH_MODULES = (

@@ -11,7 +11,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
 from estimation.conventions import quat_to_euler
-from sim.closed_loop.metrics import cycle_average
+from sim.closed_loop.metrics import window_average
 from sim.closed_loop.run import ControlConfig, run_closed_loop
 from sim.closed_loop.scenarios import get_cl_scenario
 from sim.closed_loop.truth_feedback import trunk_speeds
@@ -39,7 +39,7 @@ for mode in modes:
     fwd, _ = trunk_speeds(r.truth.q_wb, r.truth.v_w_mps)
     ax[0].plot(
         t,
-        cycle_average(fwd, 0.001),
+        window_average(fwd, 0.001),
         label=f"{mode} rmse {r.scores.speed_tracking_rmse_mps:.3f} fell {r.scores.fell}",
     )
     ax[1].plot(r.trace.t_s, r.trace.frequency_hz, label=mode)

@@ -98,9 +98,9 @@ class SpeedHoldParams:
         start_s: time from which feedback acts (after standing and the gait's ramp-in), s.
     """
 
-    kp: float = 0.5
-    ki: float = 1.5
-    max_correction_mps: float = 0.3
+    kp: float = 0.1
+    ki: float = 0.5
+    max_correction_mps: float = 0.15
     slew_mps_per_s: float = 1.0
     start_s: float = 1.5
 
@@ -179,19 +179,22 @@ class ReflexParams:
             fought: a reflex that follows it feeds it).
         roll_deadband_rad: the roll's proportional part acts only beyond ± this, rad (the
             trot's diagonal support rocks the trunk by a few degrees each step).
+        pitch_deadband_rad: the pitch acts only beyond ± this, rad (the trot's own nose-up
+            attitude on flat ground is a few degrees: leave the gait's posture alone).
         flex_only: only flex the knees of the high side (offsets ≥ 0), never extend a leg
             beyond the gait's own set-point.
     """
 
-    kp_pitch: float = 0.5
+    kp_pitch: float = 0.0
     kp_roll: float = 1.0
-    ki_pitch: float = 2.0
-    ki_roll: float = 1.0
+    ki_pitch: float = 4.0
+    ki_roll: float = 0.0
     max_offset_rad: float = 0.5
     max_integral_rad: float = 0.35
     lowpass_s: float = 0.15
     flex_only: bool = True
-    roll_deadband_rad: float = math.radians(5.0)
+    roll_deadband_rad: float = math.radians(8.0)
+    pitch_deadband_rad: float = math.radians(4.0)
 
 
 class AttitudeReflex:
@@ -223,11 +226,12 @@ class AttitudeReflex:
             self.pitch_lp_rad, self.roll_lp_rad = obs.pitch_rad, obs.roll_rad
         pitch, roll = self.pitch_lp_rad, self.roll_lp_rad
         cap = p.max_integral_rad
+        pitch_beyond = pitch - _clip(pitch, p.pitch_deadband_rad)  # the gait's own posture
         self.integral_pitch_rad = _clip(
-            self.integral_pitch_rad + p.ki_pitch * pitch * self.dt_s, cap
+            self.integral_pitch_rad + p.ki_pitch * pitch_beyond * self.dt_s, cap
         )
         self.integral_roll_rad = _clip(self.integral_roll_rad + p.ki_roll * roll * self.dt_s, cap)
-        pitch_cmd = p.kp_pitch * pitch + self.integral_pitch_rad
+        pitch_cmd = p.kp_pitch * pitch_beyond + self.integral_pitch_rad
         beyond = roll - _clip(roll, p.roll_deadband_rad)  # the gait's own rocking left out
         roll_cmd = p.kp_roll * beyond + self.integral_roll_rad
         lo = 0.0 if p.flex_only else -p.max_offset_rad

@@ -1,8 +1,9 @@
 """Scores of a closed-loop run, from its ground truth.
 
 - speed tracking: the trunk's forward speed (along its horizontal heading,
-  :func:`.truth_feedback.trunk_speeds`) averaged over a sliding window of :data:`CYCLE_S`
-  (one gait cycle of the 2.5 Hz trot) against the target profile; RMSE over the scored
+  :func:`.truth_feedback.trunk_speeds`) averaged over a centred sliding window of
+  :data:`SPEED_WINDOW_S` (a speed hold holds the mean speed over strides, not within one:
+  two to three gait cycles at 2–3 Hz) against the target profile; RMSE over the scored
   window;
 - trunk tilt: the angle between the trunk's z axis and the world vertical, RMS over the
   scored window (on a slope a trunk following the ground tilts by the slope angle);
@@ -27,9 +28,9 @@ from .controllers import SpeedProfile
 from .terrain import ground_height_m
 from .truth_feedback import trunk_speeds
 
-__all__ = ["CYCLE_S", "FALL_HEIGHT_M", "SETTLE_S", "FALL_TILT_RAD", "RunScores", "score_run"]
+__all__ = ["SPEED_WINDOW_S", "FALL_HEIGHT_M", "SETTLE_S", "FALL_TILT_RAD", "RunScores", "score_run"]
 
-CYCLE_S = 0.4  # Averaging window of the scored speed (one cycle at 2.5 Hz), s.
+SPEED_WINDOW_S = 1.0  # Averaging window of the scored speed, s.
 SETTLE_S = 0.8  # Time after a target step left out of the speed score (two cycles), s.
 FALL_HEIGHT_M = 0.05  # Trunk centre above the local ground below which the robot fell (m).
 FALL_TILT_RAD = math.radians(60.0)  # Trunk tilt beyond which it fell (rad).
@@ -69,8 +70,8 @@ def tilt_rad(q_wb: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.arccos(np.clip(z_w[:, 2], -1.0, 1.0))
 
 
-def cycle_average(
-    x: NDArray[np.float64], dt_s: float, window_s: float = CYCLE_S
+def window_average(
+    x: NDArray[np.float64], dt_s: float, window_s: float = SPEED_WINDOW_S
 ) -> NDArray[np.float64]:
     """Centred moving average of ``x`` over ``window_s`` (edges: nearest value)."""
     n = max(1, int(round(window_s / dt_s)))
@@ -93,7 +94,7 @@ def score_run(
         keep = t < (fall_time if fell else np.inf)
         keep[: min(2, len(t))] = True
     fwd, _ = trunk_speeds(truth.q_wb, truth.v_w_mps)
-    fwd_avg = cycle_average(fwd, dt)
+    fwd_avg = window_average(fwd, dt)
     track = keep.copy()
     for t_step in profile.times_s[1:]:
         track &= ~((t >= t_step) & (t < t_step + SETTLE_S))

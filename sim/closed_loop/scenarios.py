@@ -93,7 +93,7 @@ class ClosedLoopScenario:
 
 
 def _speed_steps_terrain(_: np.random.Generator) -> Terrain:
-    return ramp(math.radians(4.0), start_x_m=1.4, top_x_m=2.6, half_x_m=4.0)
+    return ramp(math.radians(6.0), start_x_m=0.3, top_x_m=1.6, half_x_m=4.0)
 
 
 def _slope(angle_deg: float) -> Callable[[np.random.Generator], Terrain]:
@@ -129,10 +129,10 @@ CL_SCENARIOS: dict[str, ClosedLoopScenario] = {
         ClosedLoopScenario(
             "speed_steps",
             "0.2 → 0.4 → 0.3 m/s, 0.25 kg payload at 6 s, 4° uphill section",
-            duration_s=10.5,
+            duration_s=11.5,
             profile=SpeedProfile((0.0, 4.5, 7.5), (0.2, 0.4, 0.3)),
             terrain=_speed_steps_terrain,
-            payloads=(PayloadDrop(6.0, Payload(0.25)),),
+            payloads=(PayloadDrop(8.5, Payload(0.3)),),
         ),
         ClosedLoopScenario(
             "slope_run",
