@@ -33,31 +33,51 @@ from ..errors import InputError
 from ..serialization import dumps_toml, load_toml
 from .description import ServoDescription
 
-__all__ = ["DeflectionProfile", "sample_at", "servo_setpoints"]
+__all__ = ["DeflectionProfile", "sample_at", "servo_setpoints", "servo_step"]
 
 FloatArray = NDArray[np.float64]
+
+
+@numba.njit(cache=True, inline="always")
+def _servo_row(
+    cmd: FloatArray, accepted: FloatArray, setpoint: FloatArray, deadband: float, max_step: float,
+    out: FloatArray,
+) -> None:  # fmt: skip
+    """One servo frame: each command outside the deadband of the last accepted one is
+    accepted, the set-point moves towards it by at most ``max_step``; NaN out (state kept) for
+    a non-finite command."""
+    for i in range(cmd.shape[0]):
+        c = cmd[i]
+        if not math.isfinite(c):
+            out[i] = math.nan
+            continue
+        if abs(c - accepted[i]) > deadband:
+            accepted[i] = c
+        e = accepted[i] - setpoint[i]
+        e = e if e > -max_step else -max_step
+        e = e if e < max_step else max_step
+        setpoint[i] += e
+        out[i] = setpoint[i]
 
 
 @numba.njit(cache=True)
 def _servo_frames(
     cmd: FloatArray, start: FloatArray, deadband: float, max_step: float, out: FloatArray
 ) -> None:
-    n = cmd.shape[1]
     accepted = start.copy()
     setpoint = start.copy()
     for k in range(cmd.shape[0]):
-        for i in range(n):
-            c = cmd[k, i]
-            if not math.isfinite(c):
-                out[k, i] = math.nan
-                continue
-            if abs(c - accepted[i]) > deadband:
-                accepted[i] = c
-            e = accepted[i] - setpoint[i]
-            e = e if e > -max_step else -max_step
-            e = e if e < max_step else max_step
-            setpoint[i] += e
-            out[k, i] = setpoint[i]
+        _servo_row(cmd[k], accepted, setpoint, deadband, max_step, out[k])
+
+
+@numba.njit(cache=True)
+def servo_step(
+    cmd: FloatArray, accepted: FloatArray, setpoint: FloatArray, deadband: float, max_step: float,
+    out: FloatArray,
+) -> None:  # fmt: skip
+    """:func:`servo_setpoints` one frame at a time: the servos' state (last accepted commands,
+    set-points, both (S,)) is carried in place, so a loop of steps equals the batch."""
+    _servo_row(cmd, accepted, setpoint, deadband, max_step, out)
 
 
 def servo_setpoints(
@@ -188,12 +208,27 @@ class DeflectionProfile:
         """(N, 8) deflection at the given phases (N, 4), scaled by the amplitude (N, 4)."""
         ph = np.asarray(phase_rad, dtype=np.float64)
         out = np.empty((ph.shape[0], 8))
+        bases = [_basis(ph[:, leg], self.harmonics) for leg in range(4)]
         for j in range(8):
-            out[:, j] = _basis(ph[:, j % 4], self.harmonics) @ self.coefficients[j]
+            out[:, j] = bases[j % 4] @ self.coefficients[j]
         if amplitude is not None:
             amp = np.clip(np.asarray(amplitude, dtype=np.float64), 0.0, 1.0)
             out *= np.concatenate([amp, amp], axis=1)
         return out
+
+    def at(self, phase_rad: NDArray[np.float64], amplitude: NDArray[np.float64]) -> FloatArray:
+        """(8,) deflection at one instant: phases (4,), amplitudes (4,) — :meth:`__call__`
+        for a single row (to rounding), without its per-column calls (the live filter's
+        path, once per IMU read)."""
+        k = np.arange(1, self.harmonics + 1)
+        ang = np.outer(np.asarray(phase_rad, dtype=np.float64), k)
+        basis = np.empty((4, 2 * self.harmonics + 1))
+        basis[:, 0] = 1.0
+        basis[:, 1::2] = np.cos(ang)
+        basis[:, 2::2] = np.sin(ang)
+        legs = np.tile(basis, (2, 1))  # joint j uses its own leg's phase (j % 4)
+        amp = np.clip(np.asarray(amplitude, dtype=np.float64), 0.0, 1.0)
+        return np.einsum("jk,jk->j", legs, self.coefficients) * np.concatenate([amp, amp])
 
     def to_toml(self) -> str:
         """TOML text (``harmonics``, ``source``, ``coefficients`` rows)."""
