@@ -42,7 +42,10 @@ for mode in modes:
         window_average(fwd, 0.001),
         label=f"{mode} rmse {r.scores.speed_tracking_rmse_mps:.3f} fell {r.scores.fell}",
     )
-    ax[1].plot(r.trace.t_s, r.trace.frequency_hz, label=mode)
+    ax[1].plot(r.trace.t_s, r.trace.hip_amplitude_rad, label=mode)
+    if mode == "estimate":
+        ok = r.trace.obs_valid
+        ax[0].plot(r.trace.t_s[ok], window_average(r.trace.obs_forward_mps[ok], 0.01), ":", label="estimate seen")
     e = np.degrees(quat_to_euler(r.truth.q_wb, "zyx"))
     ax[2].plot(t, e[:, 1], label=f"{mode} pitch")
     ax[3].plot(t, e[:, 2], label=f"{mode} roll")
@@ -52,7 +55,7 @@ for a in ax:
     a.legend(fontsize=7)
     a.grid(alpha=0.3)
 ax[0].set_ylabel("fwd m/s")
-ax[1].set_ylabel("f Hz")
+ax[1].set_ylabel("hip amp rad")
 ax[2].set_ylabel("pitch deg")
 ax[3].set_ylabel("roll deg")
 ax[4].set_ylabel("knee offs")

@@ -14,8 +14,8 @@ from sim.closed_loop.speed_map import DEFAULT_MAP_PATH, choose_points, measure_g
 from sim.cpg import load_preset, preset_path
 from sim.variant_spec import variant_preset
 
-FREQS = [round(float(f), 2) for f in np.arange(1.6, 3.41, 0.2)]
-AMPS = [0.20, 0.24, 0.28]
+FREQS = [2.5]
+AMPS = [round(float(a), 2) for a in np.arange(0.12, 0.401, 0.02)]
 SEEDS = [100, 101, 102]
 DURATION_S = 4.0
 

@@ -181,6 +181,8 @@ class ReflexParams:
             trot's diagonal support rocks the trunk by a few degrees each step).
         pitch_deadband_rad: the pitch acts only beyond ± this, rad (the trot's own nose-up
             attitude on flat ground is a few degrees: leave the gait's posture alone).
+        leak_per_s: decay rate of the pitch integral while the pitch is inside its deadband,
+            1/s (the slope posture is given back once the ground is level again).
         flex_only: only flex the knees of the high side (offsets ≥ 0), never extend a leg
             beyond the gait's own set-point.
     """
@@ -195,6 +197,7 @@ class ReflexParams:
     flex_only: bool = True
     roll_deadband_rad: float = math.radians(8.0)
     pitch_deadband_rad: float = math.radians(4.0)
+    leak_per_s: float = 0.5
 
 
 class AttitudeReflex:
@@ -227,6 +230,8 @@ class AttitudeReflex:
         pitch, roll = self.pitch_lp_rad, self.roll_lp_rad
         cap = p.max_integral_rad
         pitch_beyond = pitch - _clip(pitch, p.pitch_deadband_rad)  # the gait's own posture
+        if pitch_beyond == 0.0:  # level enough: the posture relaxes back to the gait's
+            self.integral_pitch_rad *= 1.0 - min(1.0, p.leak_per_s * self.dt_s)
         self.integral_pitch_rad = _clip(
             self.integral_pitch_rad + p.ki_pitch * pitch_beyond * self.dt_s, cap
         )

@@ -6,12 +6,17 @@ point of a frequency × hip-amplitude grid, several seeds each) and shipped as a
 of the speed hold and all that open-loop control has: it cannot know about a payload or a
 slope.
 
-Choosing the points: for each hip amplitude, the frequency sweep from the lowest frequency up
-to the first point where a seed fell or the speed stopped increasing is a candidate map (speed
-rises monotonically with frequency along it, so a controller acting on the speed command sees
-a monotone plant). Of the candidates reaching at least ``min_top_speed_mps`` (headroom above
-the fastest target, for a payload or a slope), the one with the smallest trunk rocking (mean
-roll plus pitch oscillation amplitude) is the map. Between its points it
+The speed hold acts on the **hip amplitude** at the gait frequency: the legged-inertial
+filter's speed is unbiased within 0.026 m/s for hip amplitudes 0.2-0.4 rad at 2.5 Hz but
+biased by several cm/s off 2.5 Hz (its deflection profile was fitted on the 2.5 Hz trot;
+:mod:`sim.closed_loop.sensing`), so an estimate-fed hold must not move the frequency.
+
+Choosing the points: for each frequency, the hip-amplitude sweep from the smallest amplitude
+up to the first point where a seed fell or the speed stopped increasing is a candidate map
+(speed rises monotonically along it, so a controller acting on the speed command sees a
+monotone plant). Of the candidates reaching at least ``min_top_speed_mps`` (headroom above the
+fastest target, for a payload or a slope), the one with the smallest trunk rocking (mean roll
+plus pitch oscillation amplitude) is the map. Between its points it
 interpolates linearly, beyond them it holds the end points.
 """
 
@@ -177,14 +182,12 @@ def choose_points(
     """The map from a measured grid (see the module docstring).
 
     Raises:
-        ValueError: no hip amplitude gives a usable sweep reaching ``min_top_speed_mps``.
+        ValueError: no frequency gives a usable sweep reaching ``min_top_speed_mps``.
     """
     best: list[GridPoint] = []
     best_rocking = math.inf
-    for amp in sorted({p.hip_amplitude_rad for p in grid}):
-        sweep = sorted(
-            (p for p in grid if p.hip_amplitude_rad == amp), key=lambda p: p.frequency_hz
-        )
+    for f in sorted({p.frequency_hz for p in grid}):
+        sweep = sorted((p for p in grid if p.frequency_hz == f), key=lambda p: p.hip_amplitude_rad)
         chain: list[GridPoint] = []
         for p in sweep:
             if p.falls or not math.isfinite(p.speed_mps):
@@ -198,7 +201,7 @@ def choose_points(
         if rocking < best_rocking:
             best, best_rocking = chain, rocking
     if len(best) < 2:
-        raise ValueError(f"no hip amplitude gives a usable sweep up to {min_top_speed_mps} m/s")
+        raise ValueError(f"no frequency gives a usable sweep up to {min_top_speed_mps} m/s")
     return SpeedMap(
         tuple(round(p.speed_mps, 4) for p in best),
         tuple(p.frequency_hz for p in best),
