@@ -94,15 +94,19 @@ def _report(args: argparse.Namespace) -> int:
             where="--feedbacks",
             fix="leave it out, e.g. --feedbacks open,truth",
         )
+    if args.duration is not None:
+        check_number(args.duration, "--duration", low=0.0, high=120.0, low_open=True, unit="s")
     n = len(scenarios) * len(modes) * len(seeds)
     with (
         LazyProgress("closed-loop", "run", total=n) as bar,
         connect(args.scheduler, None) as client,
     ):
-        records = run_cells(client, scenarios, modes, seeds, lambda d, t: bar.update(d, t))
+        records = run_cells(
+            client, scenarios, modes, seeds, lambda d, t: bar.update(d, t), args.duration
+        )
     path, _ = write_report(
         Path(out), records, seeds, modes, overwrite=args.force,
-        speed_figure="speed_steps" in scenarios,
+        speed_figure="speed_steps" in scenarios, duration_s=args.duration,
     )  # fmt: skip
     print(f"report: {path}")
     return 0
@@ -140,7 +144,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--feedback", default="truth", choices=("open", "truth", "estimate"),
                    help="what the controllers see (default truth)")  # fmt: skip
     p.add_argument("--seed", type=int, default=0, help="seed of the run (default 0)")
-    p.add_argument("--duration", type=float, default=None, help="simulated time, s")
+    p.add_argument(
+        "--duration", type=float, default=None, help="simulated time, s (report: of every run)"
+    )
     p.add_argument("--json", action="store_true", help="print the run's record as JSON")
     p.add_argument("-o", "--output", default=None,
                    help="run: an MCAP log (trotlab render shows it); report: the folder")  # fmt: skip

@@ -33,8 +33,8 @@ from trotlab.experiments.sweep.stats import MeanCI, mean_ci
 __all__ = ["Cell", "cells_of", "run_cells", "write_report"]
 
 
-def _one_run(scenario: str, mode: str, seed: int) -> dict[str, Any]:
-    return run_closed_loop(scenario, mode, seed).document()
+def _one_run(scenario: str, mode: str, seed: int, duration_s: float | None) -> dict[str, Any]:
+    return run_closed_loop(scenario, mode, seed, duration_s=duration_s).document()
 
 
 def run_cells(
@@ -43,12 +43,14 @@ def run_cells(
     modes: Sequence[str],
     seeds: Sequence[int],
     on_progress: Callable[[int, int], None] | None = None,
+    duration_s: float | None = None,
 ) -> list[dict[str, Any]]:
-    """Every run's record, one Dask task each, taken as they complete (then sorted)."""
+    """Every run's record, one Dask task each, taken as they complete (then sorted);
+    ``duration_s`` shortens every run (None: each scenario's own)."""
     from distributed import as_completed
 
     futures = [
-        client.submit(_one_run, sc, m, s, pure=False, key=f"closed-loop-{sc}-{m}-{s}")
+        client.submit(_one_run, sc, m, s, duration_s, pure=False, key=f"closed-loop-{sc}-{m}-{s}")
         for sc in scenarios
         for m in modes
         for s in seeds
@@ -215,13 +217,13 @@ def _cells_figure(cells: Sequence[Cell], path: Path) -> None:
     _save(fig, path)
 
 
-def _speed_figure(modes: Sequence[str], seed: int, path: Path) -> None:
+def _speed_figure(modes: Sequence[str], seed: int, path: Path, duration_s: float | None) -> None:
     spec = get_cl_scenario("speed_steps")
     fig = Figure(figsize=(11, 4.5))
     ax = fig.subplots()
     t = None
     for m in modes:
-        r = run_closed_loop(spec, m, seed)
+        r = run_closed_loop(spec, m, seed, duration_s=duration_s)
         t = r.truth.t_s
         fwd, _ = trunk_speeds(r.truth.q_wb, r.truth.v_w_mps)
         dt = float(np.median(np.diff(t)))
@@ -249,11 +251,13 @@ def write_report(
     *,
     overwrite: bool,
     speed_figure: bool = True,
+    duration_s: float | None = None,
 ) -> tuple[Path, list[Cell]]:
     """Write the report folder ``out``; returns the markdown path and the cells."""
     cells = cells_of(records)
     doc = {
         "seeds": list(seeds),
+        "duration_s": duration_s,
         "cells": [c.as_dict() for c in cells],
         "runs": list(records),
     }
@@ -262,5 +266,5 @@ def write_report(
         (stage / "closed_loop.md").write_text(_markdown(cells, seeds))
         _cells_figure(cells, stage / "cells.png")
         if speed_figure:
-            _speed_figure(modes, min(seeds), stage / "speed_steps_seed.png")
+            _speed_figure(modes, min(seeds), stage / "speed_steps_seed.png", duration_s)
     return out / "closed_loop.md", cells
