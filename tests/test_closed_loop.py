@@ -167,7 +167,7 @@ def test_speed_hold_averages_over_one_gait_cycle() -> None:
 def test_reflex_signs() -> None:
     """Nose down (positive pitch): the rear knees flex; left side up (positive roll): the
     left knees flex; nothing inside the deadbands."""
-    p = ReflexParams(lowpass_s=0.0)
+    p = ReflexParams(lowpass_s=0.0, kp_roll=1.0)
     cpg = _cpg()
     r = AttitudeReflex(p, 0.01)
     for k in range(50):

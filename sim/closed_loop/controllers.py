@@ -12,11 +12,17 @@ controllers and their sum:
   conditional integration (anti-windup: the integral stops while the command is held at the
   map's end or the correction limit in the error's direction) and a slew limit on the command.
   Without feedback (``open``) it is the feed-forward map alone.
-- :class:`AttitudeReflex`: leg-length offsets from roll and pitch (PI each) that level the
-  trunk. The knee servo flexes (positive offset, shorter leg) the legs on the high side and
-  extends the others: a positive pitch (nose down) extends the front legs and flexes the rear,
-  a positive roll (left side up, ZYX Euler angles of ``q_wb``) flexes the left legs and
-  extends the right. The hips do not take part (the Cheetah-cub has no abduction joint).
+- :class:`AttitudeReflex`: knee offsets from the low-passed roll and pitch that level the
+  trunk. The knee servo flexes (positive offset, shorter leg) the legs on the high side: a
+  positive pitch (nose down) flexes the rear knees, a negative one (nose up, uphill) the
+  front knees; a positive roll (left side up, ZYX Euler angles of ``q_wb``) the left knees.
+  Pitch: an integral beyond a deadband (the trot's own nose-up posture is left alone) that
+  relaxes inside it, so the slope posture is built up on a ramp and given back after it.
+  Roll: a proportional part beyond a deadband, **off by default** (``kp_roll = 0``): on the
+  tuning seeds (100-103, push_run at 2-4 N) every roll reflex tried made lateral pushes
+  worse (flexing the high side, extending the low side; gains 1-4 rad/rad, deadbands 5-8°),
+  the trot's diagonal support gives the knees no roll authority. The hips do not take part
+  (the Cheetah-cub has no abduction joint).
 - :class:`ControllerSum`: several controllers at once (speed hold plus reflex).
 """
 
@@ -183,18 +189,15 @@ class ReflexParams:
             attitude on flat ground is a few degrees: leave the gait's posture alone).
         leak_per_s: decay rate of the pitch integral while the pitch is inside its deadband,
             1/s (the slope posture is given back once the ground is level again).
-        flex_only: only flex the knees of the high side (offsets ≥ 0), never extend a leg
-            beyond the gait's own set-point.
     """
 
     kp_pitch: float = 0.0
-    kp_roll: float = 1.0
+    kp_roll: float = 0.0
     ki_pitch: float = 4.0
     ki_roll: float = 0.0
     max_offset_rad: float = 0.5
     max_integral_rad: float = 0.35
     lowpass_s: float = 0.15
-    flex_only: bool = True
     roll_deadband_rad: float = math.radians(8.0)
     pitch_deadband_rad: float = math.radians(4.0)
     leak_per_s: float = 0.5
@@ -239,8 +242,9 @@ class AttitudeReflex:
         pitch_cmd = p.kp_pitch * pitch_beyond + self.integral_pitch_rad
         beyond = roll - _clip(roll, p.roll_deadband_rad)  # the gait's own rocking left out
         roll_cmd = p.kp_roll * beyond + self.integral_roll_rad
-        lo = 0.0 if p.flex_only else -p.max_offset_rad
-        knees = np.clip(_PITCH_SIGN * pitch_cmd + _ROLL_SIGN * roll_cmd, lo, p.max_offset_rad)
+        # Flex the knees on the high side only (extending the low side's legs beyond the
+        # gait's set-points was worse on the tuning seeds).
+        knees = np.clip(_PITCH_SIGN * pitch_cmd + _ROLL_SIGN * roll_cmd, 0.0, p.max_offset_rad)
         self._offsets[4:] = knees
         return self._offsets.copy()
 

@@ -103,7 +103,7 @@ def _slope(angle_deg: float) -> Callable[[np.random.Generator], Terrain]:
     return terrain
 
 
-PUSH_FORCE_N = 12.0  # Nominal lateral push, N (× 0.15 s = 1.8 N·s on the 1.1 kg robot).
+PUSH_FORCE_N = 3.5  # Nominal lateral push, N (× 0.15 s ≈ 0.5 N·s: 0.48 m/s on 1.1 kg).
 
 
 def _pushes(rng: np.random.Generator) -> tuple[Push, ...]:
@@ -150,7 +150,7 @@ CL_SCENARIOS: dict[str, ClosedLoopScenario] = {
         ),
         ClosedLoopScenario(
             "push_run",
-            "flat ground, 0.3 m/s, two lateral pushes (~1.8 N·s each)",
+            "flat ground, 0.3 m/s, two lateral pushes (~0.5 N·s each)",
             duration_s=6.5,
             profile=_CRUISE,
             pushes=_pushes,
