@@ -261,6 +261,17 @@ CASES: list[tuple[str, str, str]] = [
     ("tune-overlap", "tune ekf -o {dir}/t.toml --train 0-2 --heldout 2-3", "overlap"),
     ("tune-wrong-extension", "tune ekf -o {dir}/t.txt", ".toml"),
     ("repro-bad-seeds", "reproduce -o {dir}/r --seeds x", "--seeds"),
+    # closed-loop (issue 12)
+    ("cl-unknown-scenario", "closed-loop bogus", "SCENARIO"),
+    ("cl-bad-feedback", "closed-loop push_run --feedback ideal", "--feedback"),
+    ("cl-bad-seed", "closed-loop push_run --seed -1", "--seed"),
+    ("cl-bad-duration", "closed-loop push_run --duration 0", "--duration"),
+    ("cl-log-suffix", "closed-loop push_run -o {dir}/run.txt", ".mcap"),
+    ("cl-report-option-on-run", "closed-loop push_run --seeds 0-3", "--seeds"),
+    ("cl-report-no-output", "closed-loop report", "--output"),
+    ("cl-report-output-is-file", "closed-loop report -o {log}", "directory"),
+    ("cl-report-bad-seeds", "closed-loop report -o {dir}/cl --seeds x", "--seeds"),
+    ("cl-report-bad-feedbacks", "closed-loop report -o {dir}/cl --feedbacks x", "--feedbacks"),
 ]
 
 

@@ -1,4 +1,7 @@
-"""Diagnostic plot of closed-loop runs: python scratch/closed_loop/plot_run.py SCENARIO SEED OUT.png [json overrides]"""
+"""Diagnostic plot of closed-loop runs (issue 12).
+
+python scratch/closed_loop/plot_run.py SCENARIO SEED OUT.png ['{json overrides}']
+"""
 
 import json
 import sys
@@ -45,7 +48,12 @@ for mode in modes:
     ax[1].plot(r.trace.t_s, r.trace.hip_amplitude_rad, label=mode)
     if mode == "estimate":
         ok = r.trace.obs_valid
-        ax[0].plot(r.trace.t_s[ok], window_average(r.trace.obs_forward_mps[ok], 0.01), ":", label="estimate seen")
+        ax[0].plot(
+            r.trace.t_s[ok],
+            window_average(r.trace.obs_forward_mps[ok], 0.01),
+            ":",
+            label="estimate seen",
+        )
     e = np.degrees(quat_to_euler(r.truth.q_wb, "zyx"))
     ax[2].plot(t, e[:, 1], label=f"{mode} pitch")
     ax[3].plot(t, e[:, 2], label=f"{mode} roll")

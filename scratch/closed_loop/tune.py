@@ -1,6 +1,9 @@
-"""Gain tuning on seeds >= 100: python scratch/closed_loop/tune.py SCENARIO MODES SEEDS '{json overrides}'.
+"""Gain tuning on seeds >= 100 (issue 12).
 
-Overrides: {"speed": {...SpeedHoldParams}, "reflex": {...ReflexParams}, "reflex_on": bool, "speed_hold_on": bool}
+    python scratch/closed_loop/tune.py SCENARIO MODES SEEDS '{json overrides}'
+
+Overrides: {"speed": {SpeedHoldParams fields}, "reflex": {ReflexParams fields},
+"reflex_on": bool, "speed_hold_on": bool, "push_force": N, "duration_s": s}
 Prints per-mode mean speed RMSE, tilt RMS, falls.
 """
 
@@ -37,6 +40,7 @@ for mode in modes:
         falls += r.fell
         sp.append(r.mean_speed_mps)
     print(
-        f"{name} {mode:8s} rmse {np.mean(rm):.4f} tilt {np.mean(tl):.2f} falls {falls}/{hi - lo + 1} speed {np.mean(sp):.3f}  rmse/seed {np.round(rm, 3)} ",
+        f"{name} {mode:8s} rmse {np.mean(rm):.4f} tilt {np.mean(tl):.2f} "
+        f"falls {falls}/{hi - lo + 1} speed {np.mean(sp):.3f}  rmse/seed {np.round(rm, 3)} ",
         flush=True,
     )

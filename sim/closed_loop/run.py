@@ -10,7 +10,7 @@ and the disturbance schedule, runs :func:`.loop.run_loop` and scores the truth
 from __future__ import annotations
 
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -19,6 +19,7 @@ from estimation.errors import InputError
 from estimation.types import TruthSeries
 
 from ..cpg import Cpg, GaitPreset, load_preset, preset_path
+from ..imu import ImuSimResult
 from ..imu_params import ImuParams
 from ..scenarios.trot import trot_world
 from ..servo import ServoBank
@@ -81,6 +82,7 @@ class ClosedLoopResult:
         world: the world after the run.
         wall_time_s: wall-clock time of the loop, s (not part of :meth:`document`).
         mujoco_warnings: non-zero MuJoCo warning counters.
+        imu: the in-loop IMU's samples (``estimate`` feedback), else None.
     """
 
     scenario: str
@@ -96,6 +98,7 @@ class ClosedLoopResult:
     world: World
     wall_time_s: float
     mujoco_warnings: dict[str, int]
+    imu: ImuSimResult | None = None
 
     def document(self) -> dict[str, Any]:
         """The run's JSON record: identification and scores (a function of the seed)."""
@@ -119,25 +122,16 @@ def make_source(
     """The feedback source of ``mode`` (one of :data:`FEEDBACK_MODES`).
 
     Raises:
-        InputError: unknown mode, or ``estimate`` before its source exists.
+        InputError: unknown mode.
     """
+    _check_mode(mode)
     if mode == "open":
         return OpenFeedback()
     if mode == "truth":
         return TruthFeedback(world)
-    if mode == "estimate":
-        try:
-            from .sensing import EstimateFeedback  # the integrator's module (issue 12)
-        except ImportError:
-            raise InputError(
-                "feedback 'estimate' is not available in this build (sim.closed_loop.sensing "
-                "is missing)",
-                where="feedback",
-                fix="use 'open' or 'truth'",
-            ) from None
-        return EstimateFeedback(world, seed=seed, nstep=nstep, imu_params=imu_params)
-    _check_mode(mode)
-    raise AssertionError(mode)  # unreachable: _check_mode raised
+    from .sensing import EstimateFeedback  # imported when used: it loads the filter kernels
+
+    return EstimateFeedback(world, seed=seed, nstep=nstep, imu_params=imu_params)
 
 
 def _check_mode(mode: str) -> None:
@@ -210,6 +204,7 @@ def run_closed_loop(
     t0 = time.perf_counter()
     trace = run_loop(world, cpg, servos, source, controller, disturbances, recorder, nstep)
     wall = time.perf_counter() - t0
+    imu_result = getattr(source, "imu_result", None)  # the estimate source's IMU samples
     truth = recorder.truth()
     scores = score_run(truth, spec.profile, variant.terrain, spec.scored_from_s)
     return ClosedLoopResult(
@@ -226,10 +221,9 @@ def run_closed_loop(
         world=world,
         wall_time_s=wall,
         mujoco_warnings=world.warnings(),
+        imu=imu_result() if imu_result is not None else None,
     )
 
 
 def _feed_forward_only(p: SpeedHoldParams) -> SpeedHoldParams:
-    from dataclasses import replace
-
     return replace(p, kp=0.0, ki=0.0)

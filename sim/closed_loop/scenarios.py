@@ -6,13 +6,15 @@ profile for the speed hold, and the disturbances. Every run uses the speed hold 
 attitude reflex; the feedback mode decides what they see (``open``: nothing, so only the
 feed-forward map acts).
 
-- ``speed_steps``: 0.2 → 0.4 → 0.3 m/s every 3 s, a 0.25 kg payload put on at 6 s (a quarter
-  of the robot's 1.1 kg) and a gentle 4° uphill section from x = 1.4 m to 2.6 m: what the
-  flat-ground, unloaded feed-forward map cannot know.
+- ``speed_steps``: 0.2 → 0.4 → 0.3 m/s (at 0, 4.5 and 7.5 s, 11.5 s in all), a 6° uphill
+  section from x = 0.3 m to 1.6 m (the first two targets climb it) and a 0.3 kg payload put
+  on at 8.5 s (a quarter of the robot's 1.1 kg): what the flat-ground, unloaded feed-forward
+  map cannot know.
 - ``slope_run`` / ``slope_run_5deg``: flat, then a 10° (5°) uphill ramp from x = 0.3 m,
   at 0.3 m/s.
-- ``push_run``: flat ground at 0.3 m/s, two lateral pushes of 0.15 s (side, timing and
-  strength drawn from the seed) on the trunk.
+- ``push_run``: flat ground at 0.3 m/s, two lateral pushes of 3.5 N ± 15 % for 0.15 s
+  (≈ 0.5 N·s, 0.48 m/s of lateral speed for 1.1 kg) 2 cm above the trunk's centre of mass,
+  about 2.5 s and 4.5 s; side, timing and strength drawn from the seed.
 - ``rough_run``: seeded rough ground (1.2 cm RMS, 6 cm correlation), 0.3 m/s.
 
 Seeds: the run's generator ``default_rng(seed)`` draws the start pose and CPG jitter exactly
@@ -30,7 +32,7 @@ import numpy as np
 
 from estimation.errors import InputError
 
-from ..variant_spec import Flat, ModelVariant, Payload, Terrain, variant_preset
+from ..variant_spec import Flat, ModelVariant, Payload, Terrain, variant_preset, with_mount
 from .controllers import SpeedProfile
 from .disturbances import PayloadDrop, Push
 from .terrain import ramp, rough
@@ -77,8 +79,6 @@ class ClosedLoopScenario:
 
     def variant(self, seed: int, mount: str | None = None) -> ModelVariant:
         """The model of a run of ``seed`` (terrain drawn from ``default_rng([seed, 4])``)."""
-        from ..variant_spec import with_mount
-
         base = variant_preset(self.base_variant)
         if mount is not None:
             base = with_mount(base, mount)
@@ -128,7 +128,7 @@ CL_SCENARIOS: dict[str, ClosedLoopScenario] = {
     for s in (
         ClosedLoopScenario(
             "speed_steps",
-            "0.2 → 0.4 → 0.3 m/s, 0.25 kg payload at 6 s, 4° uphill section",
+            "0.2 → 0.4 → 0.3 m/s, a 6° uphill section, 0.3 kg payload at 8.5 s",
             duration_s=11.5,
             profile=SpeedProfile((0.0, 4.5, 7.5), (0.2, 0.4, 0.3)),
             terrain=_speed_steps_terrain,

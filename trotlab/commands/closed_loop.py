@@ -39,8 +39,9 @@ def _run_one(args: argparse.Namespace) -> int:
     from estimation.serialization import dumps_json
     from sim.closed_loop.run import run_closed_loop
 
-    for flag, value in (("--seeds", args.seeds), ("--scenarios", args.scenarios),
-                        ("--feedbacks", args.feedbacks), ("--scheduler", args.scheduler)):  # fmt: skip
+    report_only = (("--seeds", args.seeds), ("--scenarios", args.scenarios),
+                   ("--feedbacks", args.feedbacks), ("--scheduler", args.scheduler))  # fmt: skip
+    for flag, value in report_only:
         if value is not None:
             raise InputError(f"{flag} is an option of 'closed-loop report'", where=flag,
                              fix="run one scenario with --feedback and --seed")  # fmt: skip
@@ -63,7 +64,8 @@ def _run_one(args: argparse.Namespace) -> int:
         print(
             f"{result.scenario} [{result.feedback}, seed {result.seed}, {result.variant.name}]: "
             f"speed RMSE {s.speed_tracking_rmse_mps:.3f} m/s, tilt RMS "
-            f"{s.trunk_tilt_rms_deg:.2f}°, {'FELL at %.2f s' % s.fall_time_s if s.fell else 'no fall'}"
+            f"{s.trunk_tilt_rms_deg:.2f}°, "
+            + (f"FELL at {s.fall_time_s:.2f} s" if s.fell else "no fall")
         )
         if args.output is not None:
             print(f"log: {args.output}")
@@ -87,13 +89,6 @@ def _report(args: argparse.Namespace) -> int:
         else list(_scenario_names())
     )
     modes = _list(args.feedbacks or ",".join(FEEDBACK_MODES), FEEDBACK_MODES, "--feedbacks")
-    if "estimate" in modes and _estimate_missing():
-        raise InputError(
-            "feedback 'estimate' is not available in this build (sim.closed_loop.sensing is "
-            "missing)",
-            where="--feedbacks",
-            fix="leave it out, e.g. --feedbacks open,truth",
-        )
     if args.duration is not None:
         check_number(args.duration, "--duration", low=0.0, high=120.0, low_open=True, unit="s")
     n = len(scenarios) * len(modes) * len(seeds)
@@ -110,12 +105,6 @@ def _report(args: argparse.Namespace) -> int:
     )  # fmt: skip
     print(f"report: {path}")
     return 0
-
-
-def _estimate_missing() -> bool:
-    import importlib.util
-
-    return importlib.util.find_spec("sim.closed_loop.sensing") is None
 
 
 def _handler(args: argparse.Namespace) -> int:
@@ -148,13 +137,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--duration", type=float, default=None, help="simulated time, s (report: of every run)"
     )
     p.add_argument("--json", action="store_true", help="print the run's record as JSON")
-    p.add_argument("-o", "--output", default=None,
-                   help="run: an MCAP log (trotlab render shows it); report: the folder")  # fmt: skip
+    p.add_argument(
+        "-o", "--output", default=None, help="run: an MCAP log (render shows it); report: a folder"
+    )
     p.add_argument("--seeds", default=None, help="report: seeds, e.g. 0-19 (default)")
     p.add_argument("--scenarios", default=None, help="report: comma list (default all)")
-    p.add_argument("--feedbacks", default=None,
-                   help="report: comma list of feedback modes (default open,truth,estimate)")  # fmt: skip
-    p.add_argument("--scheduler", default=None,
-                   help="report: tcp://HOST:PORT of a Dask scheduler (default a local cluster)")  # fmt: skip
+    p.add_argument(
+        "--feedbacks", default=None, help="report: feedback modes (default open,truth,estimate)"
+    )
+    p.add_argument("--scheduler", default=None, help="report: tcp://HOST:PORT of a Dask scheduler")
     add_force_option(p)
     p.set_defaults(func=_handler)

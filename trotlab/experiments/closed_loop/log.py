@@ -1,6 +1,7 @@
 """A closed-loop run as an MCAP log that ``trotlab render`` (and ``info``) can read.
 
-The log holds the truth at physics rate, the controller's commands and CPG phase per tick
+The log holds the in-loop IMU's samples (``estimate`` feedback: the ones the filter saw),
+the truth at physics rate, the controller's commands and CPG phase per tick
 (``/control/block``) and, for ``truth`` and ``estimate`` feedback, what the controller saw as
 ``/estimate/feedback``: the observed roll and pitch as an IMU-frame attitude (nominal
 mounting, yaw 0: ``trotlab render`` draws its ghost trunk with the estimate's roll and pitch
@@ -48,6 +49,8 @@ def write_closed_loop_log(path: str | Path, result: ClosedLoopResult) -> Path:
     """
     tr = result.trace
     with LogWriter(path, metadata=_metadata(result)) as w:
+        if result.imu is not None:  # the samples the estimate was made from
+            w.write_imu_series(result.imu.imu, result.imu.raw)
         w.write_truth_series(result.truth)
         w.write_control_series(
             ControlSeries(

@@ -119,6 +119,14 @@ def _fmt(m: MeanCI, digits: int) -> str:
     return f"{m.mean:.{digits}f}{ci}"
 
 
+def _ratio(a: MeanCI, b: MeanCI) -> float:
+    return a.mean / b.mean if b.mean else math.nan
+
+
+def _change_pct(a: MeanCI, b: MeanCI) -> float:
+    return 100.0 * (a.mean / b.mean - 1.0) if b.mean else math.nan
+
+
 def _comparisons(cells: Sequence[Cell]) -> list[str]:
     """The issue's comparisons (estimate vs truth vs open), where the cells exist."""
     by = {(c.scenario, c.feedback): c for c in cells}
@@ -128,19 +136,19 @@ def _comparisons(cells: Sequence[Cell]) -> list[str]:
         parts = []
         if o and t:
             parts.append(
-                f"open/truth speed RMSE {o.speed_rmse_mps.mean / t.speed_rmse_mps.mean:.2f}×, "
-                f"tilt RMS truth vs open {100 * (t.tilt_rms_deg.mean / o.tilt_rms_deg.mean - 1):+.0f} %, "
+                f"open/truth speed RMSE {_ratio(o.speed_rmse_mps, t.speed_rmse_mps):.2f}×, "
+                f"tilt RMS truth vs open {_change_pct(t.tilt_rms_deg, o.tilt_rms_deg):+.0f} %, "
                 f"falls open {o.falls}/{o.runs}, truth {t.falls}/{t.runs}"
             )
         if e and t:
             parts.append(
-                f"estimate/truth speed RMSE {e.speed_rmse_mps.mean / t.speed_rmse_mps.mean:.2f}×, "
+                f"estimate/truth speed RMSE {_ratio(e.speed_rmse_mps, t.speed_rmse_mps):.2f}×, "
                 f"falls estimate {e.falls}/{e.runs}"
             )
         if e and o:
             parts.append(
-                f"open/estimate speed RMSE {o.speed_rmse_mps.mean / e.speed_rmse_mps.mean:.2f}×, "
-                f"tilt RMS estimate vs open {100 * (e.tilt_rms_deg.mean / o.tilt_rms_deg.mean - 1):+.0f} %"
+                f"open/estimate speed RMSE {_ratio(o.speed_rmse_mps, e.speed_rmse_mps):.2f}×, "
+                f"tilt RMS estimate vs open {_change_pct(e.tilt_rms_deg, o.tilt_rms_deg):+.0f} %"
             )
         if parts:
             lines.append(f"- **{sc}**: " + "; ".join(parts) + ".")
@@ -227,7 +235,8 @@ def _speed_figure(modes: Sequence[str], seed: int, path: Path, duration_s: float
         t = r.truth.t_s
         fwd, _ = trunk_speeds(r.truth.q_wb, r.truth.v_w_mps)
         dt = float(np.median(np.diff(t)))
-        label = f"{m} (RMSE {r.scores.speed_tracking_rmse_mps:.3f} m/s{', fell' if r.scores.fell else ''})"
+        fell = ", fell" if r.scores.fell else ""
+        label = f"{m} (RMSE {r.scores.speed_tracking_rmse_mps:.3f} m/s{fell})"
         ax.plot(t, window_average(fwd, dt), label=label)
     if t is not None:
         ax.plot(t, spec.profile.over(t), "k--", label="target")
