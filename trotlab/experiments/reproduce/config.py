@@ -101,3 +101,4 @@ class ReproduceConfig:
     def variant_name(self) -> str:
         """The trotting robot's model variant (the default resolved)."""
         return self.variant or get_scenario("cheetah_run").default_variant
+
