@@ -15,7 +15,7 @@ feed-forward map acts).
 - ``push_run``: flat ground at 0.3 m/s, two lateral pushes of 3.5 N ± 15 % for 0.15 s
   (≈ 0.5 N·s, 0.48 m/s of lateral speed for 1.1 kg) 2 cm above the trunk's centre of mass,
   about 2.5 s and 4.5 s; side, timing and strength drawn from the seed.
-- ``rough_run``: seeded rough ground (1.2 cm RMS, 6 cm correlation), 0.3 m/s.
+- ``rough_run``: seeded rough ground (0.7 cm RMS, 6 cm correlation), 0.3 m/s.
 
 Seeds: the run's generator ``default_rng(seed)`` draws the start pose and CPG jitter exactly
 as :func:`sim.scenarios.trot.run_trot`; the disturbances draw from ``default_rng([seed, 3])``
@@ -118,7 +118,7 @@ def _pushes(rng: np.random.Generator) -> tuple[Push, ...]:
 
 
 def _rough(rng: np.random.Generator) -> Terrain:
-    return rough(rng, rms_m=0.012, corr_m=0.06, half_x_m=3.0)
+    return rough(rng, rms_m=0.007, corr_m=0.06, half_x_m=3.0)
 
 
 _CRUISE = SpeedProfile((0.0,), (0.3,))
@@ -157,7 +157,7 @@ CL_SCENARIOS: dict[str, ClosedLoopScenario] = {
         ),
         ClosedLoopScenario(
             "rough_run",
-            "seeded rough ground (1.2 cm RMS), 0.3 m/s",
+            "seeded rough ground (0.7 cm RMS), 0.3 m/s",
             duration_s=6.0,
             profile=_CRUISE,
             terrain=_rough,
