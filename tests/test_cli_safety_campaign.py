@@ -140,6 +140,7 @@ def _output_cases() -> list[tuple[str, str]]:
         "render": ("render {d}/est.mcap -o {o}", ".mp4"),
         "record": ("record --fake --fast --duration 0.2 -o {o}", ".mcap"),
         "tune": ("tune ekf --budget 2 -o {o}", ".toml"),
+        "closed-loop": ("closed-loop push_run --duration 0.1 -o {o}", ".mcap"),
     }
     cases = []
     for cmd, (argv, suffix) in files.items():
@@ -163,6 +164,7 @@ def _output_cases() -> list[tuple[str, str]]:
         "demo": "demo --duration 2 -o {o}",
         "reproduce": "reproduce --quick -o {o}",
         "sweep": "sweep {d}/spec.toml -o {o}",
+        "closed-loop-report": "closed-loop report --seeds 0 -o {o}",
     }.items():
         old = "olddemo" if cmd == "demo" else "oldrep"
         outs = {
@@ -207,6 +209,9 @@ _NUMBERS = [
     ("tune", "tune ekf -o {d}/new.toml --train {v}", ("x", "-2", "3-1")),
     ("tune", "tune ekf -o {d}/new.toml --timeout {v}", ("nan",)),
     ("reproduce", "reproduce --quick -o {d}/new --seeds {v}", ("x", "5-2")),
+    ("closed-loop", "closed-loop push_run --seed {v}", ("-1", "abc")),
+    ("closed-loop", "closed-loop push_run --duration {v}", ("-1", "nan", "0", "1e9")),
+    ("closed-loop", "closed-loop report -o {d}/new --seeds {v}", ("x", "5-2")),
 ]  # fmt: skip
 
 _NAMES = [  # (command/what, argv)
@@ -227,6 +232,9 @@ _NAMES = [  # (command/what, argv)
     ("tune/--imu", "tune ekf -o {d}/new.toml --imu nosuch"),
     ("tune/--scenario", "tune ekf -o {d}/new.toml --scenario nosuch"),
     ("tune/filter", "tune nosuch -o {d}/new.toml"),
+    ("closed-loop/scenario", "closed-loop nosuch"),
+    ("closed-loop/--feedback", "closed-loop push_run --feedback nosuch"),
+    ("closed-loop/--scenarios", "closed-loop report -o {d}/new --scenarios nosuch"),
 ]
 # An option no command has (argparse: once the top-level parser's error, named now).
 _UNKNOWN_OPTION = {
@@ -243,6 +251,7 @@ _UNKNOWN_OPTION = {
     "bench": "bench ekf --bogus",
     "sweep": "sweep {d}/spec.toml -o {d}/new --bogus",
     "tune": "tune ekf -o {d}/new.toml --bogus",
+    "closed-loop": "closed-loop push_run --bogus",
 }
 
 
@@ -296,7 +305,7 @@ def test_refusals_of_an_existing_output_name_force(
     """Every refusal of an existing output or of an unfinished .partial says how to
     replace it: the same --force everywhere."""
     refused = [c for c in CASES if c[0].endswith(("/existing", "/unfinished-partial"))]
-    assert len(refused) == 20
+    assert len(refused) == 24
     for _, argv in refused:
         capsys.readouterr()
         assert _run([a.replace("{d}", str(camp)) for a in argv.split()]) == EXIT_INPUT_ERROR
@@ -314,7 +323,10 @@ def test_campaign_covers_every_command() -> None:
     assert len({c[0] for c in CASES}) == len(CASES)  # ids are unique
     for case_id, _ in CASES:
         category, command = case_id.split("/")[:2]
-        by_category.setdefault(category, set()).add(command.split("-")[0])
+        # A command's own name, or the part before "-" of a case id ("bench-sim").
+        name = command if command in sub.choices else command.split("-")[0]
+        name = next((c for c in sub.choices if command.startswith(c + "-")), name)
+        by_category.setdefault(category, set()).add(name)
     covered = set().union(*by_category.values())
     assert set(sub.choices) <= covered, set(sub.choices) - covered
     readers = {"simulate", "record", "info", "estimate", "evaluate", "calibrate", "render",
