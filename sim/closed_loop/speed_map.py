@@ -1,6 +1,6 @@
 """The open-loop speed map: which CPG frequency and hip amplitude give a forward speed.
 
-The map is measured once on flat ground (:func:`measure_speed_map`: an open-loop trot at each
+The map is measured once on flat ground (:func:`measure_grid`, an open-loop trot at each
 point of a frequency × hip-amplitude grid, several seeds each) and shipped as a small TOML file
 (``speed_map.toml`` beside this module, with the command that made it). It is the feed-forward
 of the speed hold and all that open-loop control has: it cannot know about a payload or a
@@ -44,7 +44,6 @@ __all__ = [
     "choose_points",
     "load_speed_map",
     "measure_grid",
-    "measure_speed_map",
 ]
 
 DEFAULT_MAP_PATH = Path(__file__).resolve().parent / "speed_map.toml"
@@ -208,17 +207,3 @@ def choose_points(
         tuple(p.hip_amplitude_rad for p in best),
         source=source,
     )
-
-
-def measure_speed_map(
-    base: GaitPreset,
-    variant: ModelVariant,
-    frequencies_hz: list[float],
-    amplitudes_rad: list[float],
-    seeds: list[int],
-    duration_s: float,
-    source: str,
-) -> SpeedMap:
-    """:func:`measure_grid` then :func:`choose_points`."""
-    grid = measure_grid(base, variant, frequencies_hz, amplitudes_rad, seeds, duration_s)
-    return choose_points(grid, source)

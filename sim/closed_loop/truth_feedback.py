@@ -36,12 +36,8 @@ def trunk_speeds(
     return np.sum(v_w_mps[:, :2] * heading, axis=1), v_w_mps[:, 2].copy()
 
 
-class OpenFeedback:
-    """No feedback: every observation is invalid (the controller runs its feed-forward)."""
-
-    @property
-    def mode(self) -> str:
-        return "open"
+class _NoInput:
+    """A source that needs neither the commands nor the truth rows."""
 
     def on_command(
         self,
@@ -55,11 +51,19 @@ class OpenFeedback:
     def after_physics(self, rows: NDArray[np.float64]) -> None:
         return None
 
+
+class OpenFeedback(_NoInput):
+    """No feedback: every observation is invalid (the controller runs its feed-forward)."""
+
+    @property
+    def mode(self) -> str:
+        return "open"
+
     def observe(self, t_s: float) -> Observation:
         return Observation(t_s=t_s, valid=False)
 
 
-class TruthFeedback:
+class TruthFeedback(_NoInput):
     """The simulator's trunk state at the tick (an ideal sensor: no error).
 
     The state is the world's live ``sensordata`` (``trunk_quat``, ``trunk_linvel_w``): the
@@ -75,18 +79,6 @@ class TruthFeedback:
     @property
     def mode(self) -> str:
         return "truth"
-
-    def on_command(
-        self,
-        t_s: float,
-        command_rad: NDArray[np.float64],
-        phase_rad: NDArray[np.float64],
-        amplitude: NDArray[np.float64],
-    ) -> None:
-        return None
-
-    def after_physics(self, rows: NDArray[np.float64]) -> None:
-        return None
 
     def observe(self, t_s: float) -> Observation:
         w = self._world
