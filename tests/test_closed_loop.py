@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from estimation.errors import InputError
+from estimation.serialization import dumps_json
 from sim.closed_loop.controllers import (
     AttitudeReflex,
     ControllerSum,
@@ -63,7 +64,7 @@ def test_same_seed_same_run(mode: str) -> None:
     c = run_closed_loop("push_run", mode, 102, duration_s=2.6)
     assert np.array_equal(a.truth.q_wb, b.truth.q_wb)
     assert np.array_equal(a.trace.command_rad, b.trace.command_rad)
-    assert a.document() == b.document()
+    assert dumps_json(a.document()) == dumps_json(b.document())  # NaN fall time as null
     assert not np.array_equal(a.truth.q_wb, c.truth.q_wb)
 
 
