@@ -93,13 +93,14 @@ def test_loop_without_control_is_the_open_loop_trot() -> None:
 def test_speed_hold_with_truth_tracks_better_than_open_loop() -> None:
     """speed_steps to the 0.4 m/s step and the end of the uphill section: the feed-forward
     map alone falls behind, the hold fed the truth does not (tuning seed 100; measured
-    open 0.04 vs truth 0.02 m/s)."""
+    open 0.034 vs truth 0.018 m/s)."""
     o = run_closed_loop("speed_steps", "open", 100, duration_s=7.0).scores
     t = run_closed_loop("speed_steps", "truth", 100, duration_s=7.0).scores
     assert t.speed_tracking_rmse_mps < 0.75 * o.speed_tracking_rmse_mps, (o, t)
 
 
 def test_reflex_levels_the_trunk_on_the_10deg_ramp() -> None:
+    """Tilt RMS on the ramp's first metres (seed 100; measured open 12.2°, truth 7.2°)."""
     o = run_closed_loop("slope_run", "open", 100, duration_s=4.5).scores
     t = run_closed_loop("slope_run", "truth", 100, duration_s=4.5).scores
     assert t.trunk_tilt_rms_deg < 0.8 * o.trunk_tilt_rms_deg, (o, t)
