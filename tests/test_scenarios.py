@@ -398,6 +398,14 @@ def test_bench_sim_prints_both_rates_and_ratio(capsys: pytest.CaptureFixture[str
     )
     assert len(res["trot_physics_rates"]) == 1
     assert 0 < res["ratio_with_sensors_log"] < res["ratio"]
+    # The estimate-fed closed loop (issue 12) against the bare loop of its own robot.
+    assert res["in_loop_nstep"] == 50 and res["in_loop_scenario"] == "speed_steps"
+    assert res["ratio_in_loop"] == pytest.approx(
+        res["in_loop_steps_per_s"] / res["bare_steps_per_s_in_loop_variant"]
+    )
+    assert res["in_loop_realtime_factor"] == pytest.approx(res["in_loop_steps_per_s"] * 1e-3)
+    assert main(["bench", "sim", "--duration", "0.05", "--repeats", "1", "--no-in-loop"]) == 0
+    assert "ratio_in_loop" not in capsys.readouterr().out
 
 
 def test_same_seed_writes_byte_identical_logs(

@@ -130,8 +130,10 @@ def run_loop(
     }
     m, d = world.model, world.data
     mj_step = mujoco.mj_step
-    live = world.sensordata
+    live_b = memoryview(world.sensordata).cast("B")
+    row_nb = live_b.nbytes
     rows = recorder.rows
+    rows_b = memoryview(rows).cast("B")
     i = recorder.count
     end = i + nstep
     dt_ctrl = servos.dt_s
@@ -148,7 +150,8 @@ def run_loop(
         stop = min(i + per_ctrl, end)
         while i < stop:
             mj_step(m, d)
-            rows[i] = live
+            a = i * row_nb  # a row copied as bytes: a plain memcpy (see trot_loop)
+            rows_b[a : a + row_nb] = live_b
             i += 1
         source.after_physics(rows[i0:i])
         tr["t_s"][k] = t

@@ -1,5 +1,6 @@
-"""``trotlab bench sim``: bare ``mj_step`` loop vs the full scenario loop, measured in one run
-(the measurement is :mod:`trotlab.bench.sim`)."""
+"""``trotlab bench sim``: bare ``mj_step`` loop vs the full scenario loop, and the estimate-fed
+closed loop, measured in one run (the measurements are :mod:`trotlab.bench.sim` and
+:mod:`trotlab.bench.in_loop`)."""
 
 from __future__ import annotations
 
@@ -12,12 +13,15 @@ from ._options import as_options
 
 
 def _handler(args: argparse.Namespace) -> int:
+    from trotlab.bench.in_loop import benchmark_in_loop
     from trotlab.bench.sim import benchmark_loops
 
     if not args.duration > 0 or args.repeats < 1:
         raise InputError("duration must be > 0 and repeats >= 1", where="--duration/--repeats")
     with as_options({"variant": "--variant"}):
         res = benchmark_loops(duration_s=args.duration, repeats=args.repeats, variant=args.variant)
+    if not args.no_in_loop:
+        res.update(benchmark_in_loop(duration_s=args.duration, repeats=args.repeats))
     if args.json:
         print(json.dumps(res))
         return 0
@@ -38,6 +42,13 @@ def _handler(args: argparse.Namespace) -> int:
         "ratio with sensors and logging vs the trot's own physics: "
         f"{res['ratio_with_sensors_log_vs_trot_physics']:.3f}"
     )
+    if not args.no_in_loop:
+        print(
+            f"in the loop ({res['in_loop_scenario']}, estimate-fed, {res['in_loop_variant']}): "
+            f"{res['in_loop_steps_per_s']:.0f} steps/s, ratio_in_loop "
+            f"{res['ratio_in_loop']:.3f} (target >= {res['target_ratio_in_loop']}), "
+            f"real-time factor {res['in_loop_realtime_factor']:.1f} on one core"
+        )
     return 0
 
 
@@ -54,5 +65,10 @@ def register_bench(bench_subparsers: argparse._SubParsersAction) -> None:
         default=None,
         metavar="NAME",
         help="robot model variant (default: cheetah_run's, velcro; rigid = the shipped model)",
+    )
+    p.add_argument(
+        "--no-in-loop",
+        action="store_true",
+        help="skip the closed loop with the in-loop IMU and estimator (ratio_in_loop)",
     )
     p.set_defaults(func=_handler)
