@@ -21,6 +21,7 @@ import numpy as np
 from estimation.alignment import estimate_time_offset
 from estimation.conventions import quat_mul, quat_to_euler, quat_to_mat
 from estimation.ekf_attitude import AttitudeEkf, AttitudeEkfParams
+from estimation.evaluation.attitude import score_attitude
 from estimation.gravity import gravity_free_accel_w
 from estimation.legged.contact import ContactParams
 from estimation.legged.description import load_robot_description
@@ -29,7 +30,7 @@ from estimation.legged.inputs import leg_inputs_from_commands, leg_inputs_from_e
 from estimation.legged.joints import DeflectionProfile
 from estimation.legged.kinematics import LegKinematics
 from estimation.legged.params import LeggedEkfParams
-from estimation.metrics import attitude_metrics, drift_slope
+from estimation.metrics import drift_slope
 from sim.imu_params import preset as imu_preset
 
 from .legged_data import Run, sensors, simulate
@@ -174,9 +175,9 @@ def score(
     }
     if q_ws is not None:
         q_ref = quat_mul(ref["q_wb"], inp.q_bs_true)
-        att = attitude_metrics(t, q_ws, q_ref, q_bs=inp.q_bs_true, mask=keep)
-        out["roll_rmse_deg"] = att["roll_rmse_deg"]
-        out["pitch_rmse_deg"] = att["pitch_rmse_deg"]
+        att = score_attitude(t, q_ws, q_ref, q_bs=inp.q_bs_true, mask=keep).scores
+        out["roll_rmse_deg"] = att.roll_rmse_deg
+        out["pitch_rmse_deg"] = att.pitch_rmse_deg
         # The body attitude as the estimator states it (its q_wb, i.e. with the nominal
         # mounting) against the true trunk: what a controller would use.
         e_b = quat_to_euler(q_wb[keep]) - quat_to_euler(ref["q_wb"][keep])

@@ -2,7 +2,7 @@
 50 Hz, each row scored at its own instant); how the leg-noise defaults were chosen.
 
     TROTLAB_LEGGED_CACHE=/tmp/legged_runs PYTHONPATH=. python -m scratch.legged_tune \\
-        '[{"foot_slip_mps": 0.14, "foot_slip_z_mps": 0.1, "hip_rate_noise_rad_s": 1.0}]'
+        '[{"foot_slip_mps": 0.14, "foot_slip_z_mps": 0.1, "hip_rate_noise_rad_s": 1.0}]' [held-out]
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ from .fit_deflection import OUT as PROFILE_PATH
 from .fit_deflection import TRAIN_SEEDS
 from .legged_data import simulate
 from .legged_eval import prepare, score
+from .legged_table import HELD_OUT_SEEDS
 
 KEYS = (
     "forward_speed_rmse_mps",
@@ -29,16 +30,21 @@ KEYS = (
     "distance_error_pct",
     "body_roll_rmse_deg",
     "body_pitch_rmse_deg",
+    "roll_rmse_deg",
+    "pitch_rmse_deg",
     "nees_in_band_share",
     "nees_mean",
+    "nees_above_share",
 )
 
 
 def main() -> None:
     candidates = json.loads(sys.argv[1])
+    # A second argument "held-out" scores the chosen set once on seeds 4-11 (never tuned on).
+    seeds = HELD_OUT_SEEDS if sys.argv[2:] == ["held-out"] else TRAIN_SEEDS
     profile = DeflectionProfile.load(str(PROFILE_PATH))
     inputs = {}
-    for seed in TRAIN_SEEDS:
+    for seed in seeds:
         run = simulate(seed, 30.0)
         inp = prepare(run, inputs="commanded", profile=profile, contact=ContactParams())
         inputs[seed] = (run, inp)

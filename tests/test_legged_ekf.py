@@ -193,10 +193,12 @@ def _scores(res, sens, est, skip_s: float = 0.5) -> dict[str, float]:
 def test_simulated_trot_commanded_angles(trot_run) -> None:
     """Commanded angles + calibrated deflection profile, contact from the CPG phase.
 
-    Measured (delay-aware filter, scored at each row's own instant) on 12 s runs, seed_2012
-    IMU at 50 Hz, seeds 8–13: forward RMSE 0.048–0.062 m/s (seed 9: 0.048), distance
-    0.6–7.4 % (0.6), up 0.022–0.038 m/s (0.023), pitch 0.88–1.49° (1.49). The spread follows
-    the IMU's random chip clock phases; the bounds sit ≈ 15 % above the worst seed.
+    Measured (delay-aware filter, scored at each row's own instant, the defaults of
+    2026-12-18 pm: flat ground 10 mm, standing 2 mm, mounting σ 0.03 rad) on 12 s runs,
+    seed_2012 IMU at 50 Hz, seeds 8–13: forward RMSE 0.040–0.053 m/s (seed 9: 0.049), distance
+    2.3–9.8 % (9.8; 12 s runs are dominated by the start, 30 s runs reach ≈ 3 %), up
+    0.019–0.037 m/s (0.029), pitch 0.37–0.65° (0.54). The spread follows the IMU's random chip
+    clock phases; the bounds sit ≈ 15 % above the worst seed.
     """
     res, sens, log = trot_run
     imu = sens.imu.imu
@@ -205,14 +207,15 @@ def test_simulated_trot_commanded_angles(trot_run) -> None:
         profile=DeflectionProfile.load(str(_PROFILE)),
     )  # fmt: skip
     s = _scores(res, sens, run_legged(imu, legs))
-    assert s["fwd_rmse"] < 0.072 and s["dist_pct"] < 8.5 and s["up_rmse"] < 0.044
-    assert s["pitch_rmse"] < 1.72
+    assert s["fwd_rmse"] < 0.062 and s["dist_pct"] < 11.3 and s["up_rmse"] < 0.043
+    assert s["pitch_rmse"] < 0.76
 
 
 def test_simulated_trot_encoders_beat_commanded(trot_run) -> None:
     """Encoders (truth + 0.5° noise) and touch sensors. Measured as above, seeds 8–13:
-    forward RMSE 0.013–0.025 m/s (seed 9: 0.018), distance 0.3–4.5 % (2.5), up 0.012–0.019
-    m/s (0.012) (delay-aware filter, own instants); and never worse than commanded angles
+    forward RMSE 0.014–0.021 m/s (seed 9: 0.017), distance 0.6–2.5 % (1.7), up 0.012–0.020
+    m/s (0.017) (delay-aware filter, own instants, defaults of 2026-12-18 pm; the bounds are
+    the earlier ones, above both); and never worse than commanded angles
     on the same run."""
     res, sens, log = trot_run
     imu = sens.imu.imu

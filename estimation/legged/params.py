@@ -39,7 +39,11 @@ class LeggedEkfParams:
     halving the earlier values (2.0, 0.2 rad/s; 0.28, 0.2 m/s) brought the velocity NEES into
     its 95 % band on 80 % of the samples (was 57 %, mean NEES 0.94, was 0.38) and the distance
     error to 1.8 % (3.4 %), at 0.050 m/s forward RMSE (0.042) and 1.27° pitch (0.93°)
-    (``scratch/legged_table.py``).
+    (``scratch/legged_table.py``). The flat-ground, mounting, accelerometer-bias and joint-noise
+    values were then set from the facts given with each (training seeds,
+    ``scratch/legged_tune.py``):
+    forward RMSE 0.050 → 0.039 m/s, body roll/pitch 0.70°/1.11° → 0.44°/0.63°, NEES in band
+    79 % → 81 %, distance 1.9 % → 2.8 %.
     """
 
     gyro_noise_rad_s_sqrt_hz: float = 7e-4
@@ -51,15 +55,17 @@ class LeggedEkfParams:
     """Gyro bias random walk, rad/s/√s."""
     gyro_bias_init_rad_s: float = 0.02
     """Initial gyro bias σ (≈ 1 °/s, the simulated chip's turn-on spread); the cap is 5×."""
-    accel_noise_mps2_sqrt_hz: float = 0.05
+    accel_noise_mps2_sqrt_hz: float = 0.02
     """σ_a: accelerometer white noise driving the velocity, including the trot's impacts
-    aliased at 50 Hz, m/s²/√Hz."""
+    aliased at 50 Hz, m/s²/√Hz. Set by the velocity NEES (its 95 % band on ≥ 80 % of the
+    training samples; 0.05 left the filter conservative, mean NEES 0.75 of 3)."""
     accel_bias_rw_mps2_sqrt_s: float = 1e-3
     """Accelerometer bias random walk, m/s²/√s."""
-    accel_bias_init_mps2: float = 0.05
-    """Initial accelerometer bias σ on the sensor's x and y axes (turn-on offset 0.02 m/s²
-    plus a 0.005 rad cross-axis error on gravity), m/s². A forward bias b and a pitch error
-    b/g look alike to the filter, so this prior bounds the pitch error."""
+    accel_bias_init_mps2: float = 0.1
+    """Initial accelerometer bias σ on the sensor's x and y axes, m/s²: the turn-on offset
+    (0.02 m/s²) plus the cross-axis error on gravity, 0.01 rad × g (the LSM303DLHC's ±2 %
+    cross-axis bound, ``sim.imu_chips``). A forward bias b and a pitch error b/g look alike
+    to the filter, so this prior bounds the pitch error."""
     accel_bias_init_z_mps2: float = 0.15
     """Initial accelerometer bias σ on the sensor's z axis (turn-on offset plus a 1 % scale
     error on gravity), m/s²."""
@@ -69,22 +75,26 @@ class LeggedEkfParams:
     """Initial heading σ (rad); the heading is arbitrary, this only keeps P well scaled."""
     vel_init_mps: float = 0.3
     """Initial velocity σ (m/s), also after a gap."""
-    mounting_init_rad: float = 0.015
+    mounting_init_rad: float = 0.03
     """σ of the IMU mounting's tilt error about the sensor's x and y axes (rad) — the
-    extrinsic the description gives only nominally."""
+    extrinsic the description gives only nominally. It also takes the accelerometer's own
+    axis misalignment (σ 0.01 rad per term): on the simulated rigid mount the board sits
+    0.9° / 0.6° off the nominal about x / y, so 0.015 rad held the estimate to a third of it
+    in the 0.5 s the robot stands."""
     mounting_min_legs: float = 3.0
     """The mounting is estimated only on samples with at least this many standing legs;
     otherwise it is frozen, so the gait's systematic kinematic errors do not pull it.
     5 = never estimated."""
-    joint_noise_rad: float = 0.01
+    joint_noise_rad: float = 0.02
     """σ_q: white error of each joint angle per sample (rad); for commanded angles the
-    servo deadband's share."""
+    share of the deflection the profile misses (measured in the trust windows of the
+    training seeds: 0.042 rad rms after the profile, part of it slow)."""
     hip_rate_noise_rad_s: float = 1.0
     """σ_q̇ of the hips: angle-rate error (rad/s); for commanded angles the hip servo's
     deflection rate under load."""
     knee_rate_noise_rad_s: float = 0.1
     """σ_q̇ of the knees (rad/s): the knee spring's deflection rate under load."""
-    foot_slip_mps: float = 0.14
+    foot_slip_mps: float = 0.1
     """σ_s: horizontal velocity of a standing foot (creep, scuffing left inside the
     window), m/s."""
     foot_slip_z_mps: float = 0.1
@@ -94,12 +104,17 @@ class LeggedEkfParams:
     """Share (0–1) of the foot sphere's rolling taken into the kinematic velocity: a sphere
     of radius r that rolls by the world rotation Δφ moves its centre by r·(Δφ_y, −Δφ_x, 0);
     0 treats the centre as the standing point."""
-    flat_ground_m: float = 0.03
+    flat_ground_m: float = 0.01
     """σ of the height difference of two standing feet on flat ground (m); 0 = no such
-    measurement (uneven ground)."""
-    flat_ground_standing_m: float = 0.0
+    measurement (uneven ground). For commanded angles: the joint error in the trust windows
+    (0.042 rad rms) on ≈ 0.08 m segments is ≈ 4 mm per foot, ≈ 6 mm for a difference of two;
+    the gait's slow part of it averages over a stride, hence 10 mm, not the 30 mm before."""
+    flat_ground_standing_m: float = 0.002
     """σ of the flat-ground measurement while at least ``mounting_min_legs`` feet stand, m;
-    0 = ``flat_ground_m``."""
+    0 = ``flat_ground_m``. Standing at home the commanded angles are the real ones up to the
+    static sag under the robot's weight, the same on all four legs (the simulated front and
+    rear foot centres differ by 0.6 mm), so the feet define the level to ≈ 2 mm: what the
+    mounting's tilt is estimated from."""
     trust_min: float = 0.05
     """Legs with a smaller trust are not used."""
     gate_nis: float = 16.27
