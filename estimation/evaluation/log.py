@@ -7,7 +7,8 @@ a rate-fitted (or given) MoCap-body → sensor rotation. For each estimate: body
 (:func:`~estimation.evaluation.attitude.score_attitude`), the speed RMSE when it has a velocity
 and the reference is truth, and — when the log has IMU samples — the forward-acceleration
 filters on the IMU signal gravity-compensated with that estimate
-(:mod:`estimation.evaluation.accel`), raw forward against raw up (Table 6.4).
+(:mod:`estimation.evaluation.accel`), raw forward against raw up (Table 6.4); estimates with a
+velocity also get forward/up speed and distance scores (:mod:`estimation.evaluation.speed`).
 
 Consistency (:mod:`estimation.evaluation.consistency`): an estimate that carries its tilt
 covariance (``tilt_cov_w``) and NIS (``nis``, ``nis_dof``) — an in-memory estimate of a filter
@@ -30,7 +31,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from estimation import metrics
 from estimation.alignment import resample_mocap, slerp
-from estimation.conventions import Q_BS_NOMINAL, quat_mul
+from estimation.conventions import Q_BS_NOMINAL, quat_conj, quat_mul
 from estimation.errors import InputError
 from estimation.gravity import gravity_free_accel_s
 
@@ -45,6 +46,13 @@ from .reference import (
     mocap_clock,
     mocap_reference,
     truth_reference,
+)
+from .speed import (
+    SpeedReference,
+    SpeedScores,
+    mocap_speed_reference,
+    score_speed,
+    truth_speed_reference,
 )
 
 __all__ = [
@@ -158,6 +166,7 @@ class EstimateEvaluation:
     speed_rmse_mps: float | None
     forward_accel: ForwardAccelEvaluation | None
     consistency: Consistency | None = None
+    speed: SpeedScores | None = None
 
 
 @dataclass(frozen=True)
@@ -287,6 +296,14 @@ class _LogReference:
         q[_without_truth(np.asarray(t_s) - self._lag_s, self.info)] = np.nan
         return q
 
+    def speed_reference(self) -> SpeedReference | None:
+        """The reference velocity and body heading (:mod:`.speed`), or None without one."""
+        if self._mocap is not None:
+            return mocap_speed_reference(self._mocap, self.q_bs)
+        ref = truth_speed_reference(self.log.truth)
+        lost = _without_truth(ref.t_s, self.info)
+        return SpeedReference(ref.t_s, np.where(lost[:, None], np.nan, ref.v_w_mps), ref.q_wb)
+
     def forward_up_at_imu(self) -> tuple[FloatArray, FloatArray] | None:
         """Reference forward and up acceleration at the IMU times (sensor → nominal body)."""
         if self._mocap is not None:
@@ -316,6 +333,17 @@ def _speed_rmse(log: Any, est: Any, info: ReferenceInfo) -> float | None:
     v_ref = np.stack([np.interp(est.t_s, tr.t_s, tr.v_w_mps[:, i]) for i in range(3)], 1)
     v_ref[_without_truth(np.asarray(est.t_s), info)] = np.nan
     return float(metrics.rmse(est.v_w_mps, v_ref))
+
+
+def _speed(
+    est: Any, q_ws: FloatArray, ref: SpeedReference | None, q_bs: FloatArray, keep: Any
+) -> SpeedScores | None:
+    """Speed scores of an estimate with a velocity (its body heading through ``q_bs``)."""
+    if est.v_w_mps is None or ref is None or not len(est):
+        return None
+    v_ref, q_ref = ref.at(est.t_s)
+    q_wb = quat_mul(q_ws, quat_conj(q_bs))
+    return score_speed(est.t_s, est.v_w_mps, q_wb, v_ref, q_ref, keep)
 
 
 def _forward_accel(
@@ -376,6 +404,8 @@ def evaluate_log(log: Any, options: EvaluationOptions | None = None) -> LogEvalu
         )
     ref = _LogReference(log, opts)
     ref_fu = ref.forward_up_at_imu() if log.imu is not None else None
+    with_v = any(e.v_w_mps is not None for e in log.estimates.values())
+    speed_ref = ref.speed_reference() if with_v else None
     out: dict[str, EstimateEvaluation] = {}
     for name, est in sorted(log.estimates.items()):
         q_ws = _sensor_attitude(est)
@@ -384,7 +414,8 @@ def evaluate_log(log: Any, options: EvaluationOptions | None = None) -> LogEvalu
         att = score_attitude(est.t_s, q_ws, q_ref, ref.q_bs, keep)
         fa = _forward_accel(log, q_ws, est.t_s, ref_fu, opts) if ref_fu is not None else None
         cons = _consistency(est, q_ws, q_ref, keep)
-        out[name] = EstimateEvaluation(name, att, _speed_rmse(log, est, ref.info), fa, cons)
+        spd = _speed(est, q_ws, speed_ref, ref.q_bs, keep)
+        out[name] = EstimateEvaluation(name, att, _speed_rmse(log, est, ref.info), fa, cons, spd)
     scores = {k: v.attitude.scores for k, v in out.items()}
     return LogEvaluation(str(log.path), ref.info, opts.skip_s, out, gyro_ratios(scores))
 
@@ -432,6 +463,8 @@ def _estimate_doc(ev: EstimateEvaluation) -> dict[str, Any]:
     doc: dict[str, Any] = dict(vars(ev.attitude.scores))
     if ev.speed_rmse_mps is not None:
         doc["speed_rmse_mps"] = ev.speed_rmse_mps
+    if ev.speed is not None:
+        doc.update(vars(ev.speed))
     doc["consistency"] = (
         None
         if ev.consistency is None
@@ -448,7 +481,8 @@ def evaluation_document(ev: LogEvaluation) -> dict[str, Any]:
 
     Keys: ``log``, ``reference``, ``alignment``, ``mounting`` (``source``, ``q_bs``),
     ``skip_s``, ``estimates`` (per estimate: the :class:`AttitudeScores` fields,
-    ``speed_rmse_mps``, ``consistency`` (NEES/NIS :class:`~.consistency.BandShare` or null),
+    ``speed_rmse_mps``, the :class:`~.speed.SpeedScores` fields (estimates with a velocity),
+    ``consistency`` (NEES/NIS :class:`~.consistency.BandShare` or null),
     ``forward_accel`` per filter, ``raw_forward_vs_up``) and
     ``gyro_ratio``. Values may be dataclasses; pass through
     :func:`estimation.serialization.to_jsonable`.
