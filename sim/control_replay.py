@@ -30,7 +30,7 @@ from .world import SERVO_ACTUATORS
 
 __all__ = ["TROT_SCENARIOS", "ControlLog", "control_series", "replay_controller"]
 
-TROT_SCENARIOS = ("cheetah_run",)
+TROT_SCENARIOS = ("cheetah_run", "cheetah_slip")
 """Scenarios run by :func:`sim.scenarios.trot.run_trot`, whose controller is replayed here."""
 
 FloatArray = NDArray[np.float64]

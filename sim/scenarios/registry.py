@@ -20,6 +20,7 @@ from .base import (
     resolve_preset,
 )
 from .handheld import run_calib_run, run_orient_run, run_six_position, run_static_bias
+from .slip import run_slip
 from .trot import frequency_presets, run_trot, stream_trot
 
 __all__ = [
@@ -43,6 +44,14 @@ SCENARIOS = ScenarioRegistry(
             default_variant="velcro",
             variants=True,
             stream=stream_trot,
+        ),
+        ScenarioSpec(
+            "cheetah_slip",
+            run_slip,
+            "cheetah_run across a 0.4 m low-friction sheet (μ 0.1) from x = 1.5 m (slip test)",
+            default_duration_s=10.0,
+            default_variant="velcro",
+            variants=True,
         ),
         ScenarioSpec(
             "calib_run",
