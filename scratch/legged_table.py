@@ -7,6 +7,12 @@ report's integration (gravity-free acceleration integrated), the attitude EKF's 
 50 and 200 Hz.
 
     PYTHONPATH=. python -m scratch.legged_table --out /tmp/legged_table.json
+
+The robot is ``TROTLAB_LEGGED_VARIANT`` (default rigid, :mod:`scratch.legged_data`).
+``legged_table_results.json`` is the rigid robot, ``legged_table_results_velcro.json`` the
+Velcro-mounted one (the ``cheetah_run`` default; same training seeds, the rigid-fitted
+profile: a profile fitted on the Velcro training seeds did not help, forward 0.077 vs 0.074
+m/s held out). Both measured 2026-12-18 with the defaults of that afternoon.
 """
 
 from __future__ import annotations
