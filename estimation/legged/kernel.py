@@ -1342,7 +1342,11 @@ def _write_out(
     out[O_FLAGS] = flags
 
 
-@numba.njit(cache=True)
+# ``contract``: LLVM may fuse a·b + c into one FMA (one rounding instead of two; outputs move
+# by ≈ 1e-10 relative, batch 13 % faster on the bench data). No other fast-math flag: the kernel
+# relies on NaN and infinity tests. Batch and streaming call this same compiled function, so
+# they stay bit-identical.
+@numba.njit(cache=True, fastmath={"contract"})
 def run_kernel(
     s: NDArray[np.float64],
     P: NDArray[np.float64],

@@ -5,8 +5,8 @@ leg inputs from the commands and the CPG phase as ``trotlab estimate --filter le
 them), tiled to ``--samples``. Both filters run on the same IMU samples in one process:
 batch (``run`` on the arrays) and streaming (one ``update`` call per sample, from Python).
 JIT compilation is excluded (each filter runs once on a short slice first); each figure is
-the best of ``--repeats`` timings. Targets (issue 11): batch ≥ 0.2 × the attitude EKF's,
-streaming ≥ 20 000 samples/s.
+the best of ``--repeats`` timings, the two filters timed alternately (A, B, A, B, ...).
+Targets (issue 11): batch ≥ 0.2 × the attitude EKF's, streaming ≥ 20 000 samples/s.
 """
 
 from __future__ import annotations
@@ -23,13 +23,21 @@ from ._checks import check_number
 _TARGETS = {"batch_ratio_vs_attitude_ekf": 0.2, "legged_streaming_samples_per_s": 20_000.0}
 
 
-def _best(fn: Callable[[], object], repeats: int) -> float:
-    best = np.inf
+def _best_pair(
+    fa: Callable[[], object], fb: Callable[[], object], repeats: int
+) -> tuple[float, float]:
+    """Best wall time of each of two functions, timed alternately (A, B, A, B, …) so that a
+    load change on the shared machine touches both figures of a ratio alike."""
+    best_a = best_b = np.inf
     for _ in range(repeats):
         t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
+        fa()
+        t1 = time.perf_counter()
+        fb()
+        t2 = time.perf_counter()
+        best_a = min(best_a, t1 - t0)
+        best_b = min(best_b, t2 - t1)
+    return best_a, best_b
 
 
 def _data(n: int, seed: int, duration_s: float) -> dict[str, np.ndarray]:
@@ -78,8 +86,11 @@ def _measure(d: dict[str, np.ndarray], n_stream: int, repeats: int) -> dict[str,
     warm = LeggedEkf()
     for k in range(10):
         warm.update(g[k], a[k], dt[k], j[k], w[k])
-    t_lb = _best(lambda: LeggedEkf().run(g, a, dt, j, w), repeats)
-    t_ab = _best(lambda: AttitudeEkf(att_params).run(g, a, dt), repeats)
+    t_lb, t_ab = _best_pair(
+        lambda: LeggedEkf().run(g, a, dt, j, w),
+        lambda: AttitudeEkf(att_params).run(g, a, dt),
+        repeats,
+    )
 
     def stream_legged() -> None:
         f = LeggedEkf()
@@ -91,8 +102,7 @@ def _measure(d: dict[str, np.ndarray], n_stream: int, repeats: int) -> dict[str,
         for k in range(n_stream):
             f.update(g[k], a[k], dt[k])
 
-    t_ls = _best(stream_legged, repeats)
-    t_as = _best(stream_attitude, repeats)
+    t_ls, t_as = _best_pair(stream_legged, stream_attitude, repeats)
     return {
         "legged_batch_samples_per_s": n / t_lb,
         "legged_streaming_samples_per_s": n_stream / t_ls,
@@ -117,7 +127,7 @@ def _handler(args: argparse.Namespace) -> int:
         **_measure(d, n_stream, args.repeats),
         "targets": dict(_TARGETS),
         "note": "JIT compile time excluded (first_call_s is the warm-up: compile or numba "
-        "cache load); best of repeats, one process",
+        "cache load); best of repeats, legged and attitude EKF timed alternately, one process",
     }
     if args.json:
         print(json.dumps(result, indent=2))
@@ -137,5 +147,5 @@ def register_bench(bench_subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--stream-samples", type=int, default=20_000, help="streaming samples (default 20000)"
     )
-    p.add_argument("--repeats", type=int, default=3, help="timings per figure, best kept")
+    p.add_argument("--repeats", type=int, default=5, help="timings per figure, best kept")
     p.set_defaults(func=_handler)
