@@ -294,10 +294,18 @@ def test_bad_input_raises_input_error(kwargs: dict, needle: str) -> None:
 
 
 def test_registry_lists_every_scenario_and_is_extended_by_copy() -> None:
-    names = ("calib_run", "cheetah_run", "orient_run", "six_position", "static_bias")
+    names = (
+        "calib_run",
+        "cheetah_run",
+        "cheetah_slip",
+        "orient_run",
+        "six_position",
+        "static_bias",
+    )
     assert scenario_names() == names == SCENARIOS.names()
     assert [spec.name for spec in SCENARIOS] == [  # the order the registry module lists them
         "cheetah_run",
+        "cheetah_slip",
         "calib_run",
         "six_position",
         "static_bias",

@@ -27,15 +27,13 @@ from ..cpg import Cpg
 from ..model_edits import LEGS, build_mjcf, start_pose_offset
 from ..servo import ServoBank
 from ..settle import settle_home
-from ..truth import GaitSignals, TruthRecorder, steady_rows, summarise_gait
+from ..truth import GaitSignals, TruthRecorder, steady_rows
 from ..variant_spec import ModelVariant
 from ..world import SERVO_ACTUATORS, World
 from .base import RunRequest, ScenarioResult
-from .trot import trot_loop
+from .trot import _steady_from_s, _summary, trot_loop
 
 __all__ = ["DEFAULT_PATCH", "SlipPatch", "run_slip", "slip_world"]
-
-_RAMP_S = 1.0  # As cheetah_run: the amplitude ramp after standing, not "steady" gait (s).
 
 
 @dataclass(frozen=True)
@@ -148,17 +146,11 @@ def run_slip(request: RunRequest, scenario: str = "cheetah_slip") -> ScenarioRes
         done += k
     wall = time.perf_counter() - t0
     truth = recorder.truth()
-    cfg = request.preset.cpg
-    signals = GaitSignals.of(truth, steady_rows(truth.t_s, cfg.stand_s + _RAMP_S))
-    summary = summarise_gait(truth.t_s, signals, cfg.frequency_hz, cfg.stand_s + _RAMP_S)
+    signals = GaitSignals.of(truth, steady_rows(truth.t_s, _steady_from_s(request)))
+    # The gait summary exactly as cheetah_run's (sim.scenarios.trot), plus the patch.
+    summary = _summary(request, scenario, world, truth.t_s, signals)
     start_s, end_s = _feet_over_patch(truth.t_s, foot_x, foot_y, patch)
     summary.update(
-        scenario=scenario,
-        seed=request.seed,
-        duration_s=request.duration_s,
-        cpg_frequency_hz=cfg.frequency_hz,
-        model_variant=request.variant.name,
-        mujoco_warnings=world.warnings(),
         patch_start_x_m=patch.start_x_m,
         patch_end_x_m=patch.end_x_m,
         patch_friction=patch.friction,
