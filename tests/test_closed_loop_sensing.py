@@ -10,6 +10,7 @@ import pytest
 from estimation.conventions import quat_to_euler
 from estimation.errors import InputError
 from estimation.estimators.legged import LeggedEstimator
+from estimation.legged.params import LeggedEkfParams
 from estimation.legged.stream import LeggedStream
 from estimation.types import ControlSeries
 from sim.closed_loop.sensing import EstimateFeedback
@@ -25,7 +26,8 @@ def _open_loop_with_estimate(seed: int, nstep: int):
     world = trot_world(gait, "rigid")
     cpg = Cpg(gait.cpg, np.random.default_rng(seed))
     servos = ServoBank(gait.servo, np.zeros(len(SERVO_ACTUATORS)))
-    fb = EstimateFeedback(world, seed=seed, nstep=nstep)
+    # The offline estimator's tuning (the in-loop default leaves out the flat ground).
+    fb = EstimateFeedback(world, seed=seed, nstep=nstep, filter_params=LeggedEkfParams())
     rec = TruthRecorder(world, nstep)
     per = round(servos.dt_s / world.dt_s)
     frames: list[tuple] = []

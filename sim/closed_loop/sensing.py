@@ -39,10 +39,20 @@ from ..imu_stream import ImuReads, ImuStream, planned_times
 from ..world import TRUTH_JOINTS, World
 from .feedback import Observation
 
-__all__ = ["EstimateFeedback", "observation_of"]
+__all__ = ["EstimateFeedback", "observation_of", "unknown_terrain_params"]
 
 _IMU_SENSORS = ("imu_gyro", "imu_accel", "imu_quat")
 _ENCODER_NOISE_RAD = math.radians(0.5)  # issue 11's encoders
+
+
+def unknown_terrain_params() -> LeggedEkfParams:
+    """The legged filter's tuning for a robot that does not know its terrain: the defaults
+    without the flat-ground measurement (two standing feet at one height). On flat ground that
+    measurement makes the attitude better (issue 11); on the closed-loop scenarios' slopes it
+    pulls the estimated pitch towards the ground's and biased the forward speed by +0.13 m/s
+    (``speed_steps``, 6° section) and +0.33 m/s (``slope_run``, 10°), against +0.05 and
+    +0.08 m/s without it (seeds 0-1; rough ground +0.02 either way)."""
+    return LeggedEkfParams().replace(flat_ground_m=0.0, flat_ground_standing_m=0.0)
 
 
 def observation_of(est: LeggedEstimate, t_s: float, t_est_s: float) -> Observation:
@@ -70,8 +80,9 @@ class EstimateFeedback:
         seed: the run's seed (the IMU draws from ``default_rng([seed, 1])``).
         nstep: physics steps the run will make.
         imu_params: IMU parameters (default the ``seed_2012`` preset).
-        filter_params: legged-filter tuning (default: commanded angles, or
-            :meth:`~estimation.legged.params.LeggedEkfParams.encoders` with ``encoders``).
+        filter_params: legged-filter tuning (default :func:`unknown_terrain_params`, or
+            :meth:`~estimation.legged.params.LeggedEkfParams.encoders` without the flat
+            ground with ``encoders``).
         encoders: the filter reads the joint angles (the truth's, 0.5° noise, at each IMU
             read's true time; ``default_rng([seed, 3])``) instead of the commanded set-points,
             with the encoder contact windows: a robot with joint encoders.
@@ -98,7 +109,9 @@ class EstimateFeedback:
         self.encoders = bool(encoders)
         if self.encoders:
             self.filter = LeggedStream(
-                filter_params if filter_params is not None else LeggedEkfParams.encoders(),
+                filter_params
+                if filter_params is not None
+                else LeggedEkfParams.encoders(flat_ground_m=0.0),
                 contact=ContactParams.for_encoders(),
                 rate_hz=float(params.rate_hz),
             )
@@ -114,7 +127,7 @@ class EstimateFeedback:
             self._encoder_rng = np.random.default_rng([int(seed), 3])
         else:
             self.filter = LeggedStream(
-                filter_params,
+                filter_params if filter_params is not None else unknown_terrain_params(),
                 profile=DeflectionProfile.load(str(DEFAULT_PROFILE)),
                 rate_hz=float(params.rate_hz),
             )
