@@ -104,6 +104,22 @@ def local_cluster(n_workers: int) -> Iterator[Any]:
     """A :class:`distributed.LocalCluster` of ``n_workers`` single-threaded worker processes
     without the statistical profiler and without Dask's malloc trim setting
     (``_LOCAL_WORKER_CONFIG``), its HTTP endpoint on a free port."""
+
+    # silence_logs quiets Distributed's own handler, but its INFO records still propagate to
+    # a root handler when some import has installed one (dm_control's does): they stop at the
+    # "distributed" logger for the cluster's life.
+    log = logging.getLogger("distributed")
+    propagate = log.propagate
+    log.propagate = False
+    try:
+        with _quiet_cluster(n_workers) as cluster:
+            yield cluster
+    finally:
+        log.propagate = propagate
+
+
+@contextlib.contextmanager
+def _quiet_cluster(n_workers: int) -> Iterator[Any]:
     import dask
     from distributed import LocalCluster
 
