@@ -105,8 +105,15 @@ def butter_lowpass(
         )
     sos = signal.butter(order, cutoff_hz, fs=fs_hz, output="sos")
     if zero_phase:
-        padlen = min(3 * (2 * len(sos) + 1), xa.shape[0] - 1)
-        return signal.sosfiltfilt(sos, xa, axis=0, padlen=max(padlen, 0))
+        padlen = max(min(3 * (2 * len(sos) + 1), xa.shape[0] - 1), 0)
+        if xa.ndim != 2 or xa.shape[1] < 2:
+            return signal.sosfiltfilt(sos, xa, axis=0, padlen=padlen)
+        # One column at a time: the same numbers (each column is filtered on its own either
+        # way) with a fifth of the temporaries on a long (N, D) signal.
+        out = np.empty(xa.shape)
+        for i in range(xa.shape[1]):
+            out[:, i] = signal.sosfiltfilt(sos, xa[:, i], padlen=padlen)
+        return out
     zi = signal.sosfilt_zi(sos)
     zi = zi.reshape(zi.shape + (1,) * (xa.ndim - 1)) * xa[:1]
     return signal.sosfilt(sos, xa, axis=0, zi=zi)[0]

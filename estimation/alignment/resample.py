@@ -20,6 +20,7 @@ from ..types import MocapSeries
 __all__ = ["body_rates_from_quat", "resample_mocap", "slerp"]
 
 FloatArray = NDArray[np.float64]
+_RATE_BLOCK_ROWS = 65_536  # rows per block of body_rates_from_quat
 
 
 def body_rates_from_quat(t_s: ArrayLike, q_wb: ArrayLike) -> FloatArray:
@@ -40,13 +41,17 @@ def body_rates_from_quat(t_s: ArrayLike, q_wb: ArrayLike) -> FloatArray:
     n = len(t)
     if n < 2 or q.shape[0] != n:
         raise InputError("need at least two orientations matching the times", where="q_wb")
-    lo = np.concatenate([[0], np.arange(n - 2), [n - 2]])
-    hi = np.concatenate([[1], np.arange(2, n), [n - 1]])
     out = np.full((n, 3), np.nan)
-    ok = good_rows(q[lo]) & good_rows(q[hi]) & (t[hi] > t[lo])
-    if np.any(ok):
-        dq = quat_mul(quat_conj(q[lo][ok]), q[hi][ok])
-        out[ok] = quat_to_rotvec(dq) / (t[hi] - t[lo])[ok, None]
+    # Row blocks: each rate reads only its two neighbours, so a long (physics-rate) sequence
+    # costs block-sized temporaries, with the same numbers.
+    for k0 in range(0, n, _RATE_BLOCK_ROWS):
+        k = np.arange(k0, min(n, k0 + _RATE_BLOCK_ROWS))
+        lo = np.clip(k - 1, 0, n - 2)
+        hi = np.clip(k + 1, 1, n - 1)
+        ok = good_rows(q[lo]) & good_rows(q[hi]) & (t[hi] > t[lo])
+        if np.any(ok):
+            dq = quat_mul(quat_conj(q[lo][ok]), q[hi][ok])
+            out[k[ok]] = quat_to_rotvec(dq) / (t[hi] - t[lo])[ok, None]
     return out
 
 

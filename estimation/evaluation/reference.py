@@ -220,23 +220,44 @@ def truth_reference(
     t = np.asarray(t_s, dtype=np.float64) - delay_s
     tc = np.clip(t, truth.t_s[0], truth.t_s[-1])
     q_point, f_point, v = _truth_point(truth, at)
-    q_key = q_point if q_bs is None else quat_mul(truth.q_wb, np.asarray(q_bs, float))
-    q_ws = slerp(truth.t_s, q_key, tc)
-    q_ws_nominal = q_ws if q_bs is None else slerp(truth.t_s, q_point, tc)
+    # Interpolation reads only the rows around each sample time: take those rows first, so a
+    # long physics-rate truth costs no whole-length temporaries (the same numbers, row by row).
+    rows = _bracket_rows(truth.t_s, tc)
+    t_rows = truth.t_s[rows]
+    q_rows = q_point[rows]
+    q_key = q_rows if q_bs is None else quat_mul(truth.q_wb[rows], np.asarray(q_bs, float))
+    q_ws = slerp(t_rows, q_key, tc)
+    q_ws_nominal = q_ws if q_bs is None else slerp(t_rows, q_rows, tc)
     # (A partial truth read with TRUTH_FIELDS may lack a velocity: no velocity reference.)
-    a_phys = f_point + quat_rotate_inverse(q_point, GRAVITY_W)
-    fs_phys = 1.0 / float(np.median(np.diff(truth.t_s)))
+    fs_phys = 1.0 / float(np.median(np.diff(truth.t_s))) if band_hz is not None else 0.0
     if band_hz is not None and band_hz < 0.45 * fs_phys and len(truth) > 30:
-        a_phys = butter_lowpass(a_phys, fs_phys, band_hz, MOCAP_LOWPASS_ORDER)
+        a_phys = f_point + quat_rotate_inverse(q_point, GRAVITY_W)
+        a_rows = butter_lowpass(a_phys, fs_phys, band_hz, MOCAP_LOWPASS_ORDER)[rows]
+    else:
+        a_rows = f_point[rows] + quat_rotate_inverse(q_rows, GRAVITY_W)
     return Reference(
         kind="truth",
         t_s=np.asarray(t_s, dtype=np.float64),
         q_ws=q_ws,
-        accel_s_mps2=_rows_at(t, truth.t_s, a_phys, None),
+        accel_s_mps2=_rows_at(t, t_rows, a_rows, None),
         v_s_mps=None
         if v is None
-        else quat_rotate_inverse(q_ws_nominal, _rows_at(t, truth.t_s, v, None)),
+        else quat_rotate_inverse(q_ws_nominal, _rows_at(t, t_rows, v[rows], None)),
     )
+
+
+def _bracket_rows(t_key: FloatArray, t_query: FloatArray) -> NDArray[np.intp]:
+    """Sorted rows of ``t_key`` that linear interpolation or slerp at ``t_query`` reads (the
+    two around each time, the first or last two outside the span): interpolating in those
+    rows alone gives the values of the whole series bit for bit."""
+    n = len(t_key)
+    if n < 2 or len(t_query) == 0:
+        return np.arange(min(n, 2))
+    k = np.clip(np.searchsorted(t_key, t_query, side="right") - 1, 0, n - 2)
+    keep = np.zeros(n, dtype=bool)
+    keep[k] = True
+    keep[k + 1] = True
+    return np.flatnonzero(keep)
 
 
 def mocap_kinematics_w(

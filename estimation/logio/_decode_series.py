@@ -86,15 +86,36 @@ class BlockColumns:
     """A SeriesBlock channel decoded message by message as its chunks are read, so the
     messages' bytes need not be kept: the columns named by ``keep`` (all when None, always
     ``t_s``) are copied out, the rest dropped. :meth:`columns` gives what
-    :func:`read_blocks` gives for the kept columns (the same values)."""
+    :func:`read_blocks` gives for the kept columns (the same values).
 
-    def __init__(self, topic: str, keep: frozenset[str] | None = None) -> None:
+    Memory: each kept column is one array the rows are copied into as they come, sized
+    from ``messages`` (the channel's message count in the summary) times the first message's
+    rows; pages never written cost no memory, so an overestimate (lost chunks, a short last
+    block) is free. Without a count, or when a message holds more rows than the first, the
+    array grows by doubling. Joining per-message parts at the end instead would hold the
+    channel twice (the parts' freed memory stays with the process).
+    """
+
+    def __init__(self, topic: str, keep: frozenset[str] | None = None, messages: int = 0) -> None:
         self.topic = topic
         self.keep = keep
+        self.messages = max(0, int(messages))
         self.first: tuple[list[str], NDArray[np.generic], list[str]] | None = None
-        self.parts: dict[str, list[NDArray[np.generic]]] = {}
+        self.buffers: dict[str, NDArray[np.generic]] = {}
+        self.rows = 0
         self.error: InputError | None = None
-        self._joined: dict[str, NDArray[np.generic]] | None = None
+
+    def _reserve(self, rows: int) -> None:
+        """Room for ``rows`` more rows in every kept column."""
+        need = self.rows + rows
+        have = min((len(b) for b in self.buffers.values()), default=0)
+        if need <= have:
+            return
+        size = max(need, 2 * have, self.messages * rows)
+        for name, buf in self.buffers.items():
+            grown = np.empty((size, *buf.shape[1:]), dtype=buf.dtype)
+            grown[: self.rows] = buf[: self.rows]
+            self.buffers[name] = grown
 
     def add(self, data: bytes) -> None:
         """Decode one message (a block of rows)."""
@@ -103,25 +124,32 @@ class BlockColumns:
         cols, wid, dts, rows = block_rows(data)
         if self.first is None:
             self.first = (cols, wid, dts)
+            for name, w, dt in zip(cols, wid, dts, strict=True):
+                if self.keep is None or name == "t_s" or name in self.keep:
+                    self.buffers[name] = np.empty((0, int(w)), dtype=np.dtype(dt))
         elif (cols, dts) != self.first[::2] or not np.array_equal(wid, self.first[1]):
             self.error = InputError("block columns change inside the log", where=self.topic)
             return
+        n = len(rows)
+        self._reserve(n)
         c0 = 0
-        for name, w, dt in zip(cols, wid, dts, strict=True):
-            if self.keep is None or name == "t_s" or name in self.keep:
-                self.parts.setdefault(name, []).append(_column(rows[:, c0 : c0 + int(w)], dt))
+        for name, w in zip(cols, wid, strict=True):
+            buf = self.buffers.get(name)
+            if buf is not None:
+                part = rows[:, c0 : c0 + int(w)]
+                out = buf[self.rows : self.rows + n]
+                if buf.dtype == np.bool_:
+                    np.not_equal(part, 0.0, out=out)
+                else:
+                    np.copyto(out, part, casting="unsafe")
             c0 += int(w)
+        self.rows += n
 
     def columns(self) -> dict[str, NDArray[np.generic]]:
-        """The kept columns over the whole channel, (rows, width) each (the parts are
-        released as they are joined)."""
+        """The kept columns over the whole channel, (rows, width) each."""
         if self.error is not None:
             raise self.error
-        if self._joined is None:
-            self._joined = {}
-            for name in list(self.parts):
-                self._joined[name] = np.concatenate(self.parts.pop(name), axis=0)
-        return dict(self._joined)
+        return {name: buf[: self.rows] for name, buf in self.buffers.items()}
 
 
 def read_blocks(chan: ChannelData) -> dict[str, NDArray[np.generic]]:

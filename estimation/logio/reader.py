@@ -165,7 +165,9 @@ def read_log(
                 continue
             acc = blocks.get(cid)
             if acc is None:
-                acc = blocks[cid] = BlockColumns(topic, keep.get(topic))
+                st = facts.summary.statistics if facts.summary is not None else None
+                count = st.channel_message_counts.get(cid, 0) if st is not None else 0
+                acc = blocks[cid] = BlockColumns(topic, keep.get(topic), count)
                 payloads[cid] = [data[0]]
             for message in data:
                 acc.add(message)
