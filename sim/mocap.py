@@ -19,9 +19,10 @@ What the report describes and this module reproduces:
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 from pathlib import Path
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -60,6 +61,7 @@ FloatArray = NDArray[np.float64]
 # Rotation taking the z-up world into a Y-up file world (−90° about x): file y = world z.
 _Q_YUP_FROM_ZUP = quat_from_axis_angle([1.0, 0.0, 0.0], -np.pi / 2.0)
 _LENGTH = {"m": 1.0, "cm": 0.01, "mm": 0.001}
+_FRAME_BLOCK = 25_000  # MoCap frames simulated at a time (100 s at 250 Hz)
 
 
 @dataclass(frozen=True)
@@ -144,27 +146,49 @@ class MocapResult(NamedTuple):
 
 
 def _interp_pose(
-    t_src: FloatArray, p: FloatArray, q: FloatArray, t_dst: FloatArray
+    t_src: FloatArray, p: Any, q: Any, t_dst: FloatArray
 ) -> tuple[FloatArray, FloatArray]:
-    """Linear position and geodesic (slerp) orientation interpolation."""
+    """Linear position and geodesic (slerp) orientation interpolation (``p``, ``q``: arrays,
+    or spooled fields indexed by rows; both neighbours of every time read in one go)."""
     idx = np.clip(np.searchsorted(t_src, t_dst, side="right") - 1, 0, len(t_src) - 2)
     u = ((t_dst - t_src[idx]) / (t_src[idx + 1] - t_src[idx]))[:, None]
     u = np.clip(u, 0.0, 1.0)
-    p_out = p[idx] + u * (p[idx + 1] - p[idx])
-    return p_out, quat_slerp(q[idx], q[idx + 1], u)
+    m = len(idx)
+    both = np.concatenate([idx, idx + 1])
+    pp, qq = p[both], q[both]
+    p_out = pp[:m] + u * (pp[m:] - pp[:m])
+    return p_out, quat_slerp(qq[:m], qq[m:], u)
 
 
-def _occlusions(
+def _occlusion_gaps(
     rng: np.random.Generator, n: int, k: int, rate_hz: float, params: MocapParams
-) -> NDArray[np.bool_]:
-    occ = np.zeros((n, k), dtype=bool)
+) -> NDArray[np.intp]:
+    """(G, 3) occlusion gaps ``(first frame, marker, frames)``: a start per marker and frame
+    with probability ``occlusion_rate_hz / rate_hz``, exponential lengths (≥ 1 frame). The
+    draws are those of whole (n, k) arrays, made :data:`_FRAME_BLOCK` frames at a time."""
     p_start = params.occlusion_rate_hz / rate_hz
-    starts = rng.random((n, k)) < p_start
-    lengths = np.maximum(
-        1, np.rint(rng.exponential(params.occlusion_mean_s * rate_hz, (n, k)))
-    ).astype(int)
-    for i, j in zip(*np.nonzero(starts), strict=True):
-        occ[i : i + lengths[i, j], j] = True
+    starts: list[NDArray[np.intp]] = []
+    for f0 in range(0, n, _FRAME_BLOCK):
+        hit = np.flatnonzero(rng.random((min(n - f0, _FRAME_BLOCK), k)) < p_start)
+        starts.append(hit + f0 * k)
+    flat = np.concatenate(starts) if starts else np.zeros(0, dtype=np.intp)
+    lengths: list[NDArray[np.intp]] = []
+    for f0 in range(0, n, _FRAME_BLOCK):
+        f1 = min(n, f0 + _FRAME_BLOCK)
+        draw = rng.exponential(params.occlusion_mean_s * rate_hz, (f1 - f0, k)).reshape(-1)
+        here = flat[(flat >= f0 * k) & (flat < f1 * k)] - f0 * k
+        lengths.append(np.maximum(1, np.rint(draw[here])).astype(int))
+    frames = np.concatenate(lengths) if lengths else np.zeros(0, dtype=np.intp)
+    return np.stack([flat // k, flat % k, frames], axis=1).astype(np.intp)
+
+
+def _occluded(gaps: NDArray[np.intp], f0: int, f1: int, k: int) -> NDArray[np.bool_]:
+    """(f1 − f0, k) which markers the gaps hide in frames ``f0 … f1 − 1``."""
+    occ = np.zeros((f1 - f0, k), dtype=bool)
+    ends = gaps[:, 0] + gaps[:, 2]
+    for i, j, e in zip(gaps[:, 0], gaps[:, 1], ends, strict=True):
+        if i < f1 and e > f0:
+            occ[max(i, f0) - f0 : min(e, f1) - f0, j] = True
     return occ
 
 
@@ -187,18 +211,11 @@ def _hidden_setup(
     return q_sm, float(params.start_offset_s)
 
 
-def _measured_markers(
-    markers_b: FloatArray,
-    p_wb: FloatArray,
-    r_wb: FloatArray,
-    params: MocapParams,
-    rng: np.random.Generator,
-) -> tuple[FloatArray, NDArray[np.bool_]]:
-    """(N, K, 3) marker positions as the cameras measure them, and (N, K) occlusions."""
-    x_w = p_wb[:, None, :] + np.matmul(markers_b, r_wb.transpose(0, 2, 1))
-    x_w = x_w + params.marker_noise_std_m * rng.standard_normal(x_w.shape)
-    occ = _occlusions(rng, len(p_wb), len(markers_b), params.rate_hz, params)
-    return x_w, occ
+def _skip_normals(rng: np.random.Generator, count: int) -> None:
+    """Advance ``rng`` past ``count`` standard normal draws, a block at a time."""
+    step = _FRAME_BLOCK * 16
+    for i0 in range(0, count, step):
+        rng.standard_normal(min(step, count - i0))
 
 
 def simulate_mocap(
@@ -210,7 +227,9 @@ def simulate_mocap(
     """Simulate the MoCap recording of the trunk during ``truth``.
 
     Args:
-        truth: ground truth (trunk pose ``p_wb_m``, ``q_wb`` and the IMU's ``q_ws``).
+        truth: ground truth (trunk pose ``p_wb_m``, ``q_wb`` and the IMU's ``q_ws``; the
+            last three may also be fields spooled on disk, read by rows:
+            :class:`sim.truth_spool.SpooledField`).
         marker_offsets_b_m: (K, 3) marker positions on the trunk (body frame), m, K ≥ 3.
         params: MoCap parameters.
         rng: the only source of randomness.
@@ -218,6 +237,11 @@ def simulate_mocap(
     Returns:
         ``(mocap, state)``: frames on the MoCap clock (orientation of the MoCap rigid body,
         position of its marker centroid; NaN where lost) and the hidden truths.
+
+    The frames are made :data:`_FRAME_BLOCK` at a time (temporaries of one block, whatever
+    the duration). The draws are those of whole-run arrays, in this order: the marker noise
+    of every frame, the occlusion starts, the gap lengths; the occlusions are drawn first
+    (after skipping the noise) and the noise from a copy of the generator's state.
     """
     markers_b = np.asarray(marker_offsets_b_m, dtype=np.float64)
     if markers_b.ndim != 2 or markers_b.shape[1] != 3 or len(markers_b) < 3:
@@ -231,16 +255,31 @@ def simulate_mocap(
     ref_m = quat_rotate(quat_conj(q_bm), markers_b - centroid_b)
     t = truth.t_s
     n = int(np.floor((t[-1] - t[0]) * params.rate_hz + 1e-9)) + 1
+    k = len(markers_b)
     t_true = t[0] + np.arange(n) / params.rate_hz
-    p_wb, q_wb = _interp_pose(t, truth.p_wb_m, truth.q_wb, t_true)
-    r_wb = quat_to_mat(q_wb)  # (N, 3, 3): one matrix per frame serves every marker
-    x_w, occ = _measured_markers(markers_b, p_wb, r_wb, params, rng)
-    visible = ~occ
-    q_wm, p_wm = kabsch_quat(ref_m, x_w, visible)
-    lost = ~np.isfinite(p_wm[:, 0]) | (visible.sum(axis=1) < params.min_markers)
-    q_wm[lost] = np.nan
-    p_wm[lost] = np.nan
-    markers = np.where(visible[..., None], x_w, np.nan)
+    noise_rng = copy.deepcopy(rng)
+    _skip_normals(rng, n * k * 3)
+    gaps = _occlusion_gaps(rng, n, k, params.rate_hz, params)
+    p_wm, q_wm = np.empty((n, 3)), np.empty((n, 4))
+    markers = np.empty((n, k, 3))
+    p_true, q_true = np.empty((n, 3)), np.empty((n, 4))
+    occ = np.empty((n, k), dtype=bool)
+    for f0 in range(0, n, _FRAME_BLOCK):
+        f1 = min(n, f0 + _FRAME_BLOCK)
+        p_wb, q_wb = _interp_pose(t, truth.p_wb_m, truth.q_wb, t_true[f0:f1])
+        r_wb = quat_to_mat(q_wb)  # (B, 3, 3): one matrix per frame serves every marker
+        x_w = p_wb[:, None, :] + np.matmul(markers_b, r_wb.transpose(0, 2, 1))
+        x_w = x_w + params.marker_noise_std_m * noise_rng.standard_normal(x_w.shape)
+        occ[f0:f1] = _occluded(gaps, f0, f1, k)
+        visible = ~occ[f0:f1]
+        q_b, p_b = kabsch_quat(ref_m, x_w, visible)
+        lost = ~np.isfinite(p_b[:, 0]) | (visible.sum(axis=1) < params.min_markers)
+        q_b[lost] = np.nan
+        p_b[lost] = np.nan
+        q_wm[f0:f1], p_wm[f0:f1] = q_b, p_b
+        markers[f0:f1] = np.where(visible[..., None], x_w, np.nan)
+        q_true[f0:f1] = quat_normalize(quat_mul(q_wb, q_bm))
+        p_true[f0:f1] = p_wb + r_wb @ centroid_b
     mocap = MocapSeries(t_s=t_true - offset, p_wm_m=p_wm, q_wm=q_wm, markers_w_m=markers).validate(
         "simulate_mocap"
     )
@@ -249,8 +288,8 @@ def simulate_mocap(
         q_bm=q_bm,
         start_offset_s=offset,
         t_true_s=t_true,
-        q_wm_true=quat_normalize(quat_mul(q_wb, q_bm)),
-        p_wm_true_m=p_wb + r_wb @ centroid_b,
+        q_wm_true=q_true,
+        p_wm_true_m=p_true,
         occluded=occ,
         markers_m_m=ref_m,
     )

@@ -127,9 +127,11 @@ def simulate_streamed_sensors(
         return dataclasses.replace(cols, q_ws=spool.rows_of("q_ws"))
 
     def mocap_truth() -> TruthColumns:
-        # The MoCap reads the IMU's orientation at the first row only (its mounting).
-        cols = spool.columns(*(f for f in MOCAP_TRUTH_FIELDS if f != "q_ws"))
-        return dataclasses.replace(cols, q_ws=spool.rows_of("q_ws"))
+        # The MoCap reads the trunk pose at the rows around its frames, a block of frames at
+        # a time, and the IMU's orientation at the first row only (its mounting).
+        return dataclasses.replace(
+            spool.columns(), **{f: spool.rows_of(f) for f in MOCAP_TRUTH_FIELDS}
+        )
 
     return _sensors(
         result,

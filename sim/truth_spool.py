@@ -40,8 +40,8 @@ class TruthColumns:
     those of :class:`~estimation.types.TruthSeries`, so the sensor models read it alike."""
 
     t_s: NDArray[np.float64]
-    p_wb_m: NDArray[np.float64] | None = None
-    q_wb: NDArray[np.float64] | None = None
+    p_wb_m: NDArray[np.float64] | SpooledField | None = None
+    q_wb: NDArray[np.float64] | SpooledField | None = None
     q_ws: NDArray[np.float64] | SpooledField | None = None
     imu_gyro_s_rad_s: NDArray[np.float64] | None = None
     imu_specific_force_s_mps2: NDArray[np.float64] | None = None
@@ -116,6 +116,18 @@ class TruthSpool:
             done += k
             yield buf[:k]
 
+    def read_rows(self, start: int, count: int) -> NDArray[np.float64]:
+        """The spooled ``sensordata`` rows ``start … start + count − 1`` (a new array)."""
+        self.flush()
+        if start < 0 or count < 0 or start + count > self.total:
+            raise IndexError(f"rows {start}+{count} out of range for a spool of {self.total}")
+        out = np.empty((count, self.world.nsensordata))
+        row_nb = out.itemsize * out.shape[1]
+        self._file.seek(start * row_nb)
+        if self._file.readinto(memoryview(out).cast("B")) != count * row_nb:
+            raise OSError(f"truth spool ended before row {start + count} of {self.total}")
+        return out
+
     def blocks(self, rows: int | None = None) -> Iterator[TruthSeries]:
         """The truth, consecutive blocks of ``rows`` rows (default one block) as
         :class:`TruthSeries` (their arrays are copies)."""
@@ -159,22 +171,26 @@ class SpooledField:
             return self[np.array([rows])][0]
         idx = np.asarray(rows, dtype=np.intp).reshape(-1)
         n = len(self.spool)
+        if n == 0:
+            raise IndexError("the truth spool is empty")
         if idx.size and (idx.min() < -n or idx.max() >= n):
             raise IndexError(f"row out of range for a truth of {n} rows")
         idx = np.where(idx < 0, idx + n, idx)
         order = np.argsort(idx, kind="stable")
         sorted_idx = idx[order]
+        size = self.spool.block_rows
         out: NDArray[np.float64] | None = None
-        i0 = 0
-        for block in self.spool.blocks():
-            k = len(block)
-            lo, hi = np.searchsorted(sorted_idx, [i0, i0 + k])
-            values = getattr(block, self.name)
+        # Only the blocks that hold the rows asked for are read (a few, for rows close
+        # together), each converted as the whole-run truth is.
+        blocks = np.unique(sorted_idx // size) if idx.size else np.zeros(1, dtype=np.intp)
+        for b in blocks:
+            i0 = int(b) * size
+            raw = self.spool.read_rows(i0, min(size, n - i0))
+            values = getattr(truth_from_rows(self.spool.world, raw), self.name)
             if out is None:
                 out = np.empty((len(idx), *values.shape[1:]), dtype=values.dtype)
+            lo, hi = np.searchsorted(sorted_idx, [i0, i0 + len(raw)])
             if hi > lo:
                 out[order[lo:hi]] = values[sorted_idx[lo:hi] - i0]
-            i0 += k
-        if out is None:
-            raise IndexError("the truth spool is empty")
+        assert out is not None
         return out

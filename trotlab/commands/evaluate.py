@@ -240,15 +240,19 @@ def _announce(path: Path, change: dict[str, str] | None, unscored: list[list[flo
 
 
 def _read_options(reference: str) -> dict[str, Any]:
-    """What to read of the log: only the truth fields the scoring reads, and no MoCap when
-    the truth will be the reference (a 1 h log holds 1.6 GB of truth, 0.2 GB of MoCap)."""
+    """What to read of the log: only the truth fields the scoring reads, no MoCap when the
+    truth will be the reference (a 1 h log holds 1.6 GB of truth, 0.2 GB of MoCap), and never
+    the channels no score reads (magnetometer, temperature, the controller's commands)."""
     from estimation.evaluation import TRUTH_FIELDS
-    from estimation.logio.topics import MOCAP_MARKERS, MOCAP_POSE, TRUTH_BLOCK
+    from estimation.logio import topics as T
+
+    unread = {T.IMU_MAG, T.IMU_TEMPERATURE, T.CONTROL_BLOCK}
 
     def skip(topics: set[str]) -> set[str]:
-        return {MOCAP_MARKERS, MOCAP_POSE} if TRUTH_BLOCK in topics else set()
+        mocap = {T.MOCAP_MARKERS, T.MOCAP_POSE} if T.TRUTH_BLOCK in topics else set()
+        return unread | (mocap if reference != "mocap" else set())
 
-    return {"truth_fields": TRUTH_FIELDS, "skip_topics": skip if reference != "mocap" else None}
+    return {"truth_fields": TRUTH_FIELDS, "skip_topics": skip}
 
 
 _NAMED_MOUNTINGS = ("auto", "nominal", "log")
