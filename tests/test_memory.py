@@ -277,3 +277,99 @@ def test_streaming_estimate_equals_the_whole_log_path(
                     truth=log.truth, control=log.control, estimates=new,
                     metadata=meta)  # fmt: skip
     assert out.read_bytes() == ref.read_bytes()
+
+
+# ------------------------------------------------------------- bounded temporaries (wave 3)
+def _block_message(rows: np.ndarray, flags: np.ndarray) -> bytes:
+    from estimation.logio._encode import series_block_head
+
+    spec = (("t_s", 1, "f8"), ("x", 3, "f8"), ("n", 1, "i4"), ("ok", 1, "b1"))
+    data = np.concatenate([rows, flags[:, None]], axis=1)
+    head = series_block_head(0, "world", "test", spec, len(data), data.size)
+    return head + np.ascontiguousarray(data, "<f8").tobytes()
+
+
+@pytest.mark.parametrize("messages", [0, 3, 40])
+def test_block_columns_fill_one_array_per_column(messages: int) -> None:
+    """Rows decoded into per-column arrays (sized from the message count, grown by doubling
+    without one or when a message is longer than the first) equal the concatenation."""
+    from estimation.logio._decode_series import BlockColumns
+
+    rng = np.random.default_rng(2)
+    sizes = [5, 5, 5, 9, 1, 0, 5]
+    parts = [rng.integers(-3, 4, size=(m, 5)).astype(float) for m in sizes]
+    flags = [rng.integers(0, 2, size=m).astype(float) for m in sizes]
+    acc = BlockColumns("/test", None, messages)
+    for rows, f in zip(parts, flags, strict=True):
+        acc.add(_block_message(rows, f))
+    whole, ok = np.concatenate(parts), np.concatenate(flags)
+    cols = acc.columns()
+    np.testing.assert_array_equal(cols["t_s"], whole[:, :1])
+    np.testing.assert_array_equal(cols["x"], whole[:, 1:4])
+    assert cols["n"].dtype == np.int32 and cols["ok"].dtype == np.bool_
+    np.testing.assert_array_equal(cols["n"][:, 0], whole[:, 4].astype(np.int32))
+    np.testing.assert_array_equal(cols["ok"][:, 0], ok != 0.0)
+    kept = BlockColumns("/test", frozenset({"x"}), messages)
+    for rows, f in zip(parts, flags, strict=True):
+        kept.add(_block_message(rows, f))
+    assert set(kept.columns()) == {"t_s", "x"}
+
+
+def test_spooled_field_reads_only_the_blocks_it_needs(batch, streamed, monkeypatch) -> None:
+    spool = streamed.spool
+    reads: list[int] = []
+    real = spool.read_rows
+
+    def counted(start: int, count: int):
+        reads.append(start // spool.block_rows)
+        return real(start, count)
+
+    monkeypatch.setattr(spool, "read_rows", counted)
+    rows = np.array([1405, 1399, 1400, 2])
+    np.testing.assert_array_equal(spool.rows_of("q_wb")[rows], batch.truth.q_wb[rows])
+    assert sorted(reads) == [0, 1, 2]  # blocks of 700 rows: 2 → 0, 1399 → 1, 1400/1405 → 2
+
+
+def _lin(t: np.ndarray, tk: np.ndarray, x: np.ndarray) -> np.ndarray:
+    return np.stack([np.interp(t, tk, x[:, i]) for i in range(x.shape[1])], 1)
+
+
+def test_truth_reference_equals_the_whole_series_interpolation(batch) -> None:
+    """Interpolating in the rows around the sample times only gives the numbers of the
+    whole physics-rate series, bit for bit (board and mount, log mounting, times outside)."""
+    from estimation.alignment import slerp
+    from estimation.conventions import GRAVITY_W, quat_mul, quat_rotate_inverse
+    from estimation.evaluation import truth_reference
+
+    tr = batch.truth
+    t = np.concatenate([[-0.3], np.arange(0.0, DURATION_S + 0.2, 0.02) + 0.0037, [tr.t_s[-1]]])
+    q_bs = np.array([0.70, 0.01, -0.02, 0.71])
+    q_bs /= np.linalg.norm(q_bs)
+    for at, q_pt, f_pt, v_pt in (
+        ("mount", tr.mount_q_ws, tr.mount_specific_force_s_mps2, tr.mount_v_w_mps),
+        ("board", tr.q_ws, tr.imu_specific_force_s_mps2, tr.imu_v_w_mps),
+    ):
+        got = truth_reference(tr, t, delay_s=0.011, q_bs=q_bs, at=at)
+        tq = t - 0.011
+        tc = np.clip(tq, tr.t_s[0], tr.t_s[-1])
+        a = f_pt + quat_rotate_inverse(q_pt, GRAVITY_W)
+        np.testing.assert_array_equal(got.q_ws, slerp(tr.t_s, quat_mul(tr.q_wb, q_bs), tc))
+        np.testing.assert_array_equal(got.accel_s_mps2, _lin(tq, tr.t_s, a))
+        v_s = quat_rotate_inverse(slerp(tr.t_s, q_pt, tc), _lin(tq, tr.t_s, v_pt))
+        np.testing.assert_array_equal(got.v_s_mps, v_s)
+
+
+def test_blockwise_rates_and_columnwise_lowpass_are_the_whole_array_numbers(
+    batch, monkeypatch
+) -> None:
+    import estimation.alignment.resample as resample
+    from estimation.signal import butter_lowpass
+
+    tr = batch.truth
+    whole = resample.body_rates_from_quat(tr.t_s, tr.q_ws)
+    monkeypatch.setattr(resample, "_RATE_BLOCK_ROWS", 333)
+    np.testing.assert_array_equal(resample.body_rates_from_quat(tr.t_s, tr.q_ws), whole)
+    sos = signal.butter(4, 18.0, fs=1000.0, output="sos")
+    x = tr.imu_specific_force_s_mps2
+    ref = signal.sosfiltfilt(sos, x, axis=0, padlen=15)  # butter_lowpass: 3 (2 sections + 1)
+    np.testing.assert_array_equal(butter_lowpass(x, 1000.0, 18.0, 4), ref)

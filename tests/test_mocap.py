@@ -189,3 +189,54 @@ def test_adjugate_matches_det_times_inverse() -> None:
         np.testing.assert_allclose(
             _adjugate(a), np.linalg.inv(a) * np.linalg.det(a), rtol=1e-9, atol=1e-10
         )
+
+
+def _mocap_arrays(res) -> dict[str, np.ndarray]:
+    mocap, st = res
+    return {
+        "t_s": mocap.t_s, "p_wm_m": mocap.p_wm_m, "q_wm": mocap.q_wm,
+        "markers_w_m": mocap.markers_w_m, "q_wm_true": st.q_wm_true,
+        "p_wm_true_m": st.p_wm_true_m, "occluded": st.occluded, "t_true_s": st.t_true_s,
+    }  # fmt: skip
+
+
+def test_mocap_in_frame_blocks_gives_the_whole_run_numbers(orient: tuple, monkeypatch) -> None:
+    """Bounded memory (#14): frames simulated a block at a time (uneven blocks, gaps across
+    block edges) give the whole-run arrays bit for bit and leave the generator where the
+    whole-run draws leave it."""
+    import sim.mocap as mocap_mod
+
+    run, _ = orient
+    params = MocapParams(occlusion_rate_hz=2.0, occlusion_mean_s=0.3)  # many gaps, long ones
+    rngs = [np.random.default_rng(9), np.random.default_rng(9)]
+    whole = simulate_mocap(run.truth, MARKERS_B, params, rngs[0])
+    assert len(whole.mocap) < mocap_mod._FRAME_BLOCK  # one block: the whole-run arrays
+    monkeypatch.setattr(mocap_mod, "_FRAME_BLOCK", 777)
+    blocks = simulate_mocap(run.truth, MARKERS_B, params, rngs[1])
+    for name, value in _mocap_arrays(whole).items():
+        np.testing.assert_array_equal(_mocap_arrays(blocks)[name], value, err_msg=name)
+    assert rngs[0].bit_generator.state == rngs[1].bit_generator.state
+    assert whole.state.occluded.any(axis=1).mean() > 0.2
+
+
+def test_mocap_draws_are_those_of_whole_run_arrays(orient: tuple) -> None:
+    """The noise, the gap starts and the gap lengths are the draws of whole (N, K, 3) and
+    (N, K) arrays in that order, after the two draws of the hidden set-up: the occlusion
+    mask and the generator's final state follow from them."""
+    run, _ = orient
+    params = MocapParams(occlusion_rate_hz=1.0, occlusion_mean_s=0.2)
+    rng = np.random.default_rng(4)
+    mocap, st = simulate_mocap(run.truth, MARKERS_B, params, rng)
+    ref = np.random.default_rng(4)
+    ref.standard_normal(3)
+    ref.uniform(-1.0, 1.0)
+    n, k = st.occluded.shape
+    ref.standard_normal((n, k, 3))
+    starts = ref.random((n, k)) < params.occlusion_rate_hz / params.rate_hz
+    lengths = np.maximum(1, np.rint(ref.exponential(params.occlusion_mean_s * 250.0, (n, k))))
+    occ = np.zeros((n, k), dtype=bool)
+    for i, j in zip(*np.nonzero(starts), strict=True):
+        occ[i : i + int(lengths[i, j]), j] = True
+    np.testing.assert_array_equal(st.occluded, occ)
+    np.testing.assert_array_equal(np.isnan(mocap.markers_w_m[..., 0]), occ)
+    assert rng.bit_generator.state == ref.bit_generator.state
