@@ -13,7 +13,12 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from estimation.evaluation import TRUTH_FIELDS, EvaluationOptions, evaluate_log
+from estimation.evaluation import (
+    TRUTH_FIELDS,
+    EvaluationOptions,
+    evaluate_log,
+    truth_fields_at_mount,
+)
 from estimation.evaluation.log import evaluation_document
 from estimation.logio import LogWriter, read_log, read_truth_blocks, write_log
 from estimation.logio import topics as T
@@ -251,6 +256,12 @@ def test_evaluate_on_the_partial_truth_scores_the_same(
 
     full = doc(read_log(est))
     assert doc(read_log(est, truth_fields=TRUTH_FIELDS)) == full
+    # At the mount (a Velcro board): the board's own acceleration and velocity are not read.
+    at_mount = read_log(est, truth_fields=truth_fields_at_mount)
+    assert at_mount.truth.mount_q_ws is not None and at_mount.truth.imu_v_w_mps is None
+    assert at_mount.truth.imu_specific_force_s_mps2 is None
+    assert doc(at_mount) == full
+    assert truth_fields_at_mount({"t_s", "q_ws", "q_wb"}) == TRUTH_FIELDS  # rigid: the board
     capsys.readouterr()
     assert main(["evaluate", str(est), "--json"]) == 0
     cli = json.loads(capsys.readouterr().out)

@@ -50,6 +50,7 @@ from .reference import (
     mocap_clock,
     mocap_kinematics_w,
     mocap_reference,
+    truth_fields_at_mount,
     truth_reference,
 )
 
@@ -90,6 +91,7 @@ __all__ = [
     "score_consistency",
     "score_signals",
     "tilt_nees",
+    "truth_fields_at_mount",
     "truth_reference",
     "wrap_deg",
 ]

@@ -30,6 +30,7 @@ order passes 0.67. The same filter band-limits the truth acceleration (``band_hz
 from __future__ import annotations
 
 import math
+from collections.abc import Collection
 from dataclasses import dataclass
 from typing import Final
 
@@ -65,6 +66,7 @@ __all__ = [
     "mocap_clock",
     "mocap_kinematics_w",
     "mocap_reference",
+    "truth_fields_at_mount",
     "truth_reference",
 ]
 
@@ -87,7 +89,20 @@ TRUTH_FIELDS: Final = (
     "mount_specific_force_s_mps2",
     "mount_v_w_mps",
 )
+# The board's own acceleration and velocity, and the trunk under a compliant board.
+_BOARD_FIELDS: Final = ("imu_specific_force_s_mps2", "imu_v_w_mps")
+_MOUNT_FIELDS: Final = ("mount_q_ws", "mount_specific_force_s_mps2", "mount_v_w_mps")
 _MIN_FRAMES = 16  # Fewest valid MoCap frames a kinematic reference is built from.
+
+
+def truth_fields_at_mount(columns: Collection[str]) -> tuple[str, ...]:
+    """The :data:`TRUTH_FIELDS` that scoring at the ``"mount"`` truth point (the default)
+    reads from a truth with these columns: the board's acceleration and velocity only when
+    the truth has no ``mount_*`` fields (a rigid mount, where the board is the point); for
+    ``read_log(truth_fields=...)``."""
+    if all(f in columns for f in _MOUNT_FIELDS):
+        return tuple(f for f in TRUTH_FIELDS if f not in _BOARD_FIELDS)
+    return TRUTH_FIELDS
 
 
 @dataclass(frozen=True)

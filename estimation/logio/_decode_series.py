@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any
 
@@ -96,9 +97,17 @@ class BlockColumns:
     channel twice (the parts' freed memory stays with the process).
     """
 
-    def __init__(self, topic: str, keep: frozenset[str] | None = None, messages: int = 0) -> None:
+    def __init__(
+        self,
+        topic: str,
+        keep: frozenset[str] | Callable[[frozenset[str]], Iterable[str]] | None = None,
+        messages: int = 0,
+    ) -> None:
         self.topic = topic
-        self.keep = keep
+        # ``keep`` may also be a function of the channel's column names (called once, on the
+        # first message): e.g. fields wanted only when others are absent.
+        self._keep_for = keep if callable(keep) else None
+        self.keep: frozenset[str] | None = None if callable(keep) else keep
         self.messages = max(0, int(messages))
         self.first: tuple[list[str], NDArray[np.generic], list[str]] | None = None
         self.buffers: dict[str, NDArray[np.generic]] = {}
@@ -124,6 +133,8 @@ class BlockColumns:
         cols, wid, dts, rows = block_rows(data)
         if self.first is None:
             self.first = (cols, wid, dts)
+            if self._keep_for is not None:
+                self.keep = frozenset(self._keep_for(frozenset(cols)))
             for name, w, dt in zip(cols, wid, dts, strict=True):
                 if self.keep is None or name == "t_s" or name in self.keep:
                     self.buffers[name] = np.empty((0, int(w)), dtype=np.dtype(dt))

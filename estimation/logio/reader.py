@@ -24,7 +24,7 @@ channel; anything else falls back to ``mcap_ros2``'s decoder.
 from __future__ import annotations
 
 import os
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
@@ -123,7 +123,7 @@ def read_log(
     imu_topic: str | None = None,
     all_channels: bool = False,
     allow_damaged: bool = False,
-    truth_fields: tuple[str, ...] | None = None,
+    truth_fields: tuple[str, ...] | Callable[[frozenset[str]], Iterable[str]] | None = None,
     skip_topics: Callable[[set[str]], set[str]] | None = None,
 ) -> Log:
     """Read a log (ours or a generic ROS 2 MCAP bag) into arrays.
@@ -139,7 +139,8 @@ def read_log(
             what was lost) instead of refusing it.
         truth_fields: the :class:`TruthSeries` fields to keep (``t_s`` always); the others
             are None in ``log.truth`` (a partial truth, for a caller that reads only these:
-            a 1 h log's whole truth is 1.6 GB). None = every field.
+            a 1 h log's whole truth is 1.6 GB). None = every field. Or a function of the
+            truth channel's column names that returns the fields to keep.
         skip_topics: given the topics of the log's (intact) summary, those whose messages
             are not decoded either (checked and counted like the viewer copies; their
             series are None), e.g. the MoCap when the truth is the reference.
@@ -154,7 +155,11 @@ def read_log(
     path = Path(path)
     payloads: dict[int, list[bytes]] = {}
     blocks: dict[int, BlockColumns] = {}
-    keep = {T.TRUTH_BLOCK: None if truth_fields is None else frozenset(truth_fields)}
+    keep = {
+        T.TRUTH_BLOCK: truth_fields
+        if truth_fields is None or callable(truth_fields)
+        else frozenset(truth_fields)
+    }
 
     def on_chunk(content: ChunkContent, facts: ScanFacts) -> None:
         for cid, data in content.payloads.items():

@@ -240,10 +240,11 @@ def _announce(path: Path, change: dict[str, str] | None, unscored: list[list[flo
 
 
 def _read_options(reference: str) -> dict[str, Any]:
-    """What to read of the log: only the truth fields the scoring reads, no MoCap when the
+    """What to read of the log: only the truth fields the scoring reads (at the trunk under
+    the IMU, :func:`~estimation.evaluation.truth_fields_at_mount`), no MoCap when the
     truth will be the reference (a 1 h log holds 1.6 GB of truth, 0.2 GB of MoCap), and never
     the channels no score reads (magnetometer, temperature, the controller's commands)."""
-    from estimation.evaluation import TRUTH_FIELDS
+    from estimation.evaluation import truth_fields_at_mount
     from estimation.logio import topics as T
 
     unread = {T.IMU_MAG, T.IMU_TEMPERATURE, T.CONTROL_BLOCK}
@@ -252,7 +253,7 @@ def _read_options(reference: str) -> dict[str, Any]:
         mocap = {T.MOCAP_MARKERS, T.MOCAP_POSE} if T.TRUTH_BLOCK in topics else set()
         return unread | (mocap if reference != "mocap" else set())
 
-    return {"truth_fields": TRUTH_FIELDS, "skip_topics": skip}
+    return {"truth_fields": truth_fields_at_mount, "skip_topics": skip}
 
 
 _NAMED_MOUNTINGS = ("auto", "nominal", "log")
