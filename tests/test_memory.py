@@ -384,3 +384,15 @@ def test_blockwise_rates_and_columnwise_lowpass_are_the_whole_array_numbers(
     x = tr.imu_specific_force_s_mps2
     ref = signal.sosfiltfilt(sos, x, axis=0, padlen=15)  # butter_lowpass: 3 (2 sections + 1)
     np.testing.assert_array_equal(butter_lowpass(x, 1000.0, 18.0, 4), ref)
+
+
+def test_mocap_written_in_parts_gives_the_same_bytes(batch, tmp_path: Path, monkeypatch) -> None:
+    """``write_mocap_series`` encodes a few frames at a time: the same file as in one go."""
+    import estimation.logio.writer as writer
+
+    mocap = simulate_sensors(batch).mocap.mocap
+    paths = [tmp_path / "whole.mcap", tmp_path / "parts.mcap"]
+    for path, frames in zip(paths, (10**9, 300), strict=True):
+        monkeypatch.setattr(writer, "_MOCAP_PART_FRAMES", frames)
+        write_log(path, mocap=mocap, metadata={"seed": SEED})
+    assert len(mocap) > 2 * 250 and paths[0].read_bytes() == paths[1].read_bytes()

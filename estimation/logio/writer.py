@@ -38,7 +38,14 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InputError
-from ..types import ControlSeries, ImuRawSeries, ImuSeries, MocapSeries, TruthSeries
+from ..types import (
+    ControlSeries,
+    ImuRawSeries,
+    ImuSeries,
+    MocapSeries,
+    TruthSeries,
+    slice_series,
+)
 from . import _encode as E
 from . import topics as T
 from ._cdr import seconds_to_ns
@@ -46,6 +53,8 @@ from ._versions import package_versions
 from ._write_imu import ImuWriter
 
 __all__ = ["LogWriter", "package_versions", "write_log"]
+
+_MOCAP_PART_FRAMES = 25_000  # MoCap frames encoded at a time (rounded to whole blocks)
 
 
 class LogWriter(ImuWriter):
@@ -114,25 +123,37 @@ class LogWriter(ImuWriter):
 
     # ------------------------------------------------------------------ MoCap
     def write_mocap_series(self, mocap: MocapSeries) -> None:
-        """Write all MoCap frames: PoseStamped plus exact times and markers."""
+        """Write all MoCap frames: PoseStamped plus exact times and markers.
+
+        Encoded :data:`_MOCAP_PART_FRAMES` frames at a time (the same messages in the same
+        order: every pose, then the marker blocks), so a long recording costs no whole-run
+        message tables.
+        """
         self._check_open()
         mocap.validate("write_mocap_series")
-        t_ns = seconds_to_ns(mocap.t_s)
-        spec, rows = E.mocap_block_rows(mocap)
+        n = len(mocap)
+        step = max(1, _MOCAP_PART_FRAMES // self.mocap_block_rows) * self.mocap_block_rows
+        parts = [slice(i0, min(n, i0 + step)) for i0 in range(0, n, step)] or [slice(0, 0)]
+        spec, _ = E.mocap_block_rows(slice_series(mocap, slice(0, 1)))
         if self._mocap_spec is not None and self._mocap_spec != spec:
             raise InputError("MoCap marker count changed during the log", where="write_mocap")
         self._mocap_spec = spec
         self._set_channel_meta("mocap", {"has_markers": mocap.markers_w_m is not None})
-        rec = E.pose_records(mocap, t_ns)
-        self._emit(T.MOCAP_POSE, T.TOPIC_TYPES[T.MOCAP_POSE], t_ns, rec.tobytes())
-        if self._mocap_rows or len(mocap) < self.mocap_block_rows:
-            self._mocap_rows.extend(rows)
+        for part in parts:
+            piece = slice_series(mocap, part)
+            t_ns = seconds_to_ns(piece.t_s)
+            rec = E.pose_records(piece, t_ns)
+            self._emit(T.MOCAP_POSE, T.TOPIC_TYPES[T.MOCAP_POSE], t_ns, rec.tobytes())
+        if self._mocap_rows or n < self.mocap_block_rows:
+            self._mocap_rows.extend(E.mocap_block_rows(mocap)[1])
             if len(self._mocap_rows) >= self.mocap_block_rows:
                 self._flush_mocap_rows()
-        else:
-            for i0 in range(0, len(mocap), self.mocap_block_rows):
-                part = rows[i0 : i0 + self.mocap_block_rows]
-                self._write_block(T.MOCAP_MARKERS, "mocap", T.FRAME_MOCAP, spec, part)
+            return
+        for part in parts:
+            rows = E.mocap_block_rows(slice_series(mocap, part))[1]
+            for i0 in range(0, len(rows), self.mocap_block_rows):
+                block = rows[i0 : i0 + self.mocap_block_rows]
+                self._write_block(T.MOCAP_MARKERS, "mocap", T.FRAME_MOCAP, spec, block)
 
     def write_mocap(
         self,
