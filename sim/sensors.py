@@ -122,9 +122,11 @@ def simulate_streamed_sensors(
     spool = result.spool
 
     def imu_truth() -> TruthColumns:
-        # The magnetometer reads the orientation at its own sample rows only.
-        cols = spool.columns(*(f for f in IMU_TRUTH_FIELDS if f != "q_ws"))
-        return dataclasses.replace(cols, q_ws=spool.rows_of("q_ws"))
+        # The magnetometer reads the orientation at its own sample rows only; the gyro and
+        # accelerometer columns are read whole when their chain needs them, one at a time.
+        return dataclasses.replace(
+            spool.columns(), **{f: spool.rows_of(f) for f in IMU_TRUTH_FIELDS}
+        )
 
     def mocap_truth() -> TruthColumns:
         # The MoCap reads the trunk pose at the rows around its frames, a block of frames at

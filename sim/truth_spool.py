@@ -19,7 +19,7 @@ import tempfile
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO
+from typing import IO, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -43,8 +43,8 @@ class TruthColumns:
     p_wb_m: NDArray[np.float64] | SpooledField | None = None
     q_wb: NDArray[np.float64] | SpooledField | None = None
     q_ws: NDArray[np.float64] | SpooledField | None = None
-    imu_gyro_s_rad_s: NDArray[np.float64] | None = None
-    imu_specific_force_s_mps2: NDArray[np.float64] | None = None
+    imu_gyro_s_rad_s: NDArray[np.float64] | SpooledField | None = None
+    imu_specific_force_s_mps2: NDArray[np.float64] | SpooledField | None = None
 
     def __len__(self) -> int:
         return int(self.t_s.shape[0])
@@ -166,7 +166,24 @@ class SpooledField:
     def __len__(self) -> int:
         return len(self.spool)
 
-    def __getitem__(self, rows: int | NDArray[np.intp]) -> NDArray[np.float64]:
+    def __array__(self, dtype: Any = None, copy: bool | None = None) -> NDArray[Any]:
+        """The whole field, read block by block: made only where an expression needs it
+        (e.g. ``field @ matrix``) and released with that expression's temporaries."""
+        out: NDArray[Any] | None = None
+        done = 0
+        for block in self.spool.blocks():
+            part = getattr(block, self.name)
+            if out is None:
+                out = np.empty((len(self.spool), *part.shape[1:]), dtype=part.dtype)
+            out[done : done + len(part)] = part
+            done += len(part)
+        if out is None:
+            raise IndexError("the truth spool is empty")
+        return out if dtype is None else out.astype(dtype)
+
+    def __getitem__(self, rows: int | slice | NDArray[np.intp]) -> NDArray[np.float64]:
+        if isinstance(rows, slice):
+            return self[np.arange(len(self))[rows]]
         if np.ndim(rows) == 0:
             return self[np.array([rows])][0]
         idx = np.asarray(rows, dtype=np.intp).reshape(-1)

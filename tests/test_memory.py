@@ -396,3 +396,13 @@ def test_mocap_written_in_parts_gives_the_same_bytes(batch, tmp_path: Path, monk
         monkeypatch.setattr(writer, "_MOCAP_PART_FRAMES", frames)
         write_log(path, mocap=mocap, metadata={"seed": SEED})
     assert len(mocap) > 2 * 250 and paths[0].read_bytes() == paths[1].read_bytes()
+
+
+def test_spooled_field_as_an_array_is_the_whole_column(batch, streamed) -> None:
+    """A spooled field is made whole only where an expression needs it (the IMU chain's
+    ``column @ rotation``): the same array, and the same product."""
+    field = streamed.spool.rows_of("imu_gyro_s_rad_s")
+    np.testing.assert_array_equal(np.asarray(field), batch.truth.imu_gyro_s_rad_s)
+    r = np.array([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    np.testing.assert_array_equal(field @ r, batch.truth.imu_gyro_s_rad_s @ r)
+    np.testing.assert_array_equal(field[3:9], batch.truth.imu_gyro_s_rad_s[3:9])
