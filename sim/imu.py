@@ -331,7 +331,7 @@ def chip_signal(plan: ImuPlan, spec: ChipSpec, true_sn: FloatArray) -> FloatArra
     """One chip's input over the whole record: the truth (nominal sensor frame) rotated into
     the chip's real axes (``v_sa = R_sn_saᵀ v_sn``, i.e. rows times ``R_sn_sa``), through the
     chip's low-pass."""
-    x = rows_times(true_sn, plan.r_sn_sa)
+    x = rows_times(np.asarray(true_sn, dtype=np.float64), plan.r_sn_sa)
     sos = chip_filter(spec, plan.fs_hz, plan.params)
     if sos is not None:
         x = sos_filter(sos, x, filter_start(sos, x[0]))
