@@ -51,8 +51,10 @@ __all__ = [
 ]
 
 # Per-leg signs (FL, FR, RL, RR) of the knee offset that levels a positive pitch / roll.
-_PITCH_SIGN = np.array([-1.0, -1.0, 1.0, 1.0])
-_ROLL_SIGN = np.array([1.0, -1.0, 1.0, -1.0])
+_NO_OFFSETS = np.zeros(8)
+_NO_OFFSETS.flags.writeable = False  # a controller that only modulates the CPG returns this
+_PITCH_SIGN = (-1.0, -1.0, 1.0, 1.0)
+_ROLL_SIGN = (1.0, -1.0, 1.0, -1.0)
 
 
 class Controller(Protocol):
@@ -168,7 +170,7 @@ class SpeedHold:
         f_hz, amp_rad = self.map.command(wanted)
         cpg.set_frequency_hz(f_hz)
         cpg.set_hip_amplitude_rad(amp_rad)
-        return np.zeros(8)
+        return _NO_OFFSETS
 
 
 @dataclass(frozen=True)
@@ -244,8 +246,10 @@ class AttitudeReflex:
         roll_cmd = p.kp_roll * beyond + self.integral_roll_rad
         # Flex the knees on the high side only (extending the low side's legs beyond the
         # gait's set-points was worse on the tuning seeds).
-        knees = np.clip(_PITCH_SIGN * pitch_cmd + _ROLL_SIGN * roll_cmd, 0.0, p.max_offset_rad)
-        self._offsets[4:] = knees
+        cap_off = p.max_offset_rad
+        for leg in range(4):  # plain floats: once per control tick
+            k = _PITCH_SIGN[leg] * pitch_cmd + _ROLL_SIGN[leg] * roll_cmd
+            self._offsets[4 + leg] = min(max(k, 0.0), cap_off)
         return self._offsets.copy()
 
 
@@ -258,7 +262,9 @@ class ControllerSum:
     def act(self, obs: Observation, cpg: Cpg) -> NDArray[np.float64]:
         out = np.zeros(8)
         for c in self.controllers:
-            out += c.act(obs, cpg)
+            offsets = c.act(obs, cpg)
+            if offsets is not _NO_OFFSETS:
+                out += offsets
         return out
 
 

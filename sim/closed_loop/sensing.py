@@ -157,7 +157,7 @@ class EstimateFeedback:
         """See :class:`~sim.closed_loop.feedback.FeedbackSource`. The rows wait until the
         driver's next read is due (the IMU has nothing to hand out before), then go to the
         in-loop IMU together: the same reads, fewer calls."""
-        self._pending.append(rows[:, self._cols].copy())
+        self._pending.append(rows[:, self._cols])  # fancy indexing: a copy
         if self.encoders:
             k = rows.shape[0]
             self._joints[self._joint_rows : self._joint_rows + k] = rows[:, self._joint_cols]

@@ -23,6 +23,7 @@ interpolates linearly, beyond them it holds the end points.
 from __future__ import annotations
 
 import math
+from bisect import bisect_right
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -105,9 +106,18 @@ class SpeedMap:
     def command(self, speed_mps: float) -> tuple[float, float]:
         """(frequency Hz, hip amplitude rad) for ``speed_mps`` (held at the map's ends)."""
         s = self.speeds_mps
+        # Once per control tick: plain floats (np.interp's per-call cost would show), with
+        # np.interp's own formula, so the numbers are its own.
+        if speed_mps <= s[0]:
+            return float(self.frequencies_hz[0]), float(self.hip_amplitudes_rad[0])
+        if speed_mps >= s[-1]:
+            return float(self.frequencies_hz[-1]), float(self.hip_amplitudes_rad[-1])
+        k = bisect_right(s, speed_mps) - 1
+        dx = speed_mps - s[k]
+        f, a = self.frequencies_hz, self.hip_amplitudes_rad
         return (
-            float(np.interp(speed_mps, s, self.frequencies_hz)),
-            float(np.interp(speed_mps, s, self.hip_amplitudes_rad)),
+            float((f[k + 1] - f[k]) / (s[k + 1] - s[k]) * dx + f[k]),
+            float((a[k + 1] - a[k]) / (s[k + 1] - s[k]) * dx + a[k]),
         )
 
     def to_toml(self) -> str:
