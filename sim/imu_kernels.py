@@ -155,15 +155,8 @@ def advance_chip(
         for c in range(3):
             v = x_new[i, 0] * r[0, c] + x_new[i, 1] * r[1, c]
             win[off + i, c] = v + x_new[i, 2] * r[2, c]
-    for c in range(3):
-        for i in range(off, k + off):
-            v = win[i, c]
-            for s in range(sos.shape[0]):
-                out = sos[s, 0] * v + zi[s, 0, c]
-                zi[s, 0, c] = sos[s, 1] * v - sos[s, 4] * out + zi[s, 1, c]
-                zi[s, 1, c] = sos[s, 2] * v - sos[s, 5] * out
-                v = out
-            win[i, c] = v
+    if sos.shape[0] > 0:  # in place: each element is read before it is written
+        sos_rows(sos, win[off:], zi, win[off:])
     tail[:] = win[k + off - 1]
     rows_seen = start + k
     end = done

@@ -18,16 +18,14 @@ deterministic: no clock, no random draw in the loop.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from estimation.errors import InputError
-
 from ..cpg import Cpg
+from ..scenarios.trot import period_steps
 from ..servo import ServoBank
 from ..truth import TruthRecorder
 from ..world import World
@@ -71,18 +69,6 @@ class LoopTrace:
     obs_age_s: FloatArray
 
 
-def _period_steps(world: World, servos: ServoBank) -> int:
-    per_ctrl = round(servos.dt_s / world.dt_s)
-    if per_ctrl < 1 or not math.isclose(per_ctrl * world.dt_s, servos.dt_s, rel_tol=1e-6):
-        raise InputError(
-            f"servo command period {servos.dt_s:g} s is not a multiple of the physics step "
-            f"{world.dt_s:g} s",
-            where="[servo].command_rate_hz",
-            fix="use a command rate that divides the physics rate",
-        )
-    return per_ctrl
-
-
 def run_loop(
     world: World,
     cpg: Cpg,
@@ -108,7 +94,7 @@ def run_loop(
     Returns:
         The per-tick trace.
     """
-    per_ctrl = _period_steps(world, servos)
+    per_ctrl = period_steps(world, servos)
     if recorder.count + nstep > recorder.rows.shape[0]:
         raise ValueError(
             f"recorder has room for {recorder.rows.shape[0] - recorder.count} rows, not {nstep}"

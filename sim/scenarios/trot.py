@@ -31,9 +31,30 @@ from ..variants import compile_variant
 from ..world import SERVO_ACTUATORS, World
 from .base import RunRequest, ScenarioResult, StreamedResult
 
-__all__ = ["frequency_presets", "run_trot", "stream_trot", "trot_loop", "trot_world"]
+__all__ = [
+    "frequency_presets",
+    "period_steps",
+    "run_trot",
+    "stream_trot",
+    "trot_loop",
+    "trot_world",
+]
 
 _RAMP_S = 1.0  # Time after the stand phase excluded from "steady" gait numbers (s).
+
+
+def period_steps(world: World, servos: ServoBank) -> int:
+    """Physics steps per servo command period; :class:`InputError` when the period is not a
+    whole number of steps."""
+    per_ctrl = round(servos.dt_s / world.dt_s)
+    if per_ctrl < 1 or not math.isclose(per_ctrl * world.dt_s, servos.dt_s, rel_tol=1e-6):
+        raise InputError(
+            f"servo command period {servos.dt_s:g} s is not a multiple of the physics step "
+            f"{world.dt_s:g} s",
+            where="[servo].command_rate_hz",
+            fix="use a command rate that divides the physics rate",
+        )
+    return per_ctrl
 
 
 def trot_loop(
@@ -48,14 +69,7 @@ def trot_loop(
         recorder: truth recorder with room for ``nstep`` rows, or None to record nothing.
         nstep: physics steps to run.
     """
-    per_ctrl = round(servos.dt_s / world.dt_s)
-    if per_ctrl < 1 or not math.isclose(per_ctrl * world.dt_s, servos.dt_s, rel_tol=1e-6):
-        raise InputError(
-            f"servo command period {servos.dt_s:g} s is not a multiple of the physics step "
-            f"{world.dt_s:g} s",
-            where="[servo].command_rate_hz",
-            fix="use a command rate that divides the physics rate",
-        )
+    per_ctrl = period_steps(world, servos)
     if recorder is not None and recorder.count + nstep > recorder.rows.shape[0]:
         raise ValueError(
             f"recorder has room for {recorder.rows.shape[0] - recorder.count} rows, not {nstep}"

@@ -13,32 +13,17 @@ process, on one core.
 
 from __future__ import annotations
 
-import time
 from typing import Any
-
-import mujoco
 
 from sim.closed_loop.run import run_closed_loop
 from sim.closed_loop.scenarios import get_cl_scenario
-from sim.variants import compile_variant
-from sim.world import World
+
+from .sim import bare_rate
 
 __all__ = ["TARGET_RATIO_IN_LOOP", "benchmark_in_loop"]
 
 TARGET_RATIO_IN_LOOP = 0.6
 _SCENARIO = "speed_steps"
-
-
-def _bare_rate(variant: Any, nstep: int) -> float:
-    compiled = compile_variant(variant)
-    world = World(model=compiled.model, source=compiled.label)
-    world.reset_home()
-    m, d = world.model, world.data
-    mj_step = mujoco.mj_step
-    t0 = time.perf_counter()
-    for _ in range(nstep):
-        mj_step(m, d)
-    return nstep / (time.perf_counter() - t0)
 
 
 def benchmark_in_loop(duration_s: float = 5.0, repeats: int = 3, seed: int = 0) -> dict[str, Any]:
@@ -58,7 +43,7 @@ def benchmark_in_loop(duration_s: float = 5.0, repeats: int = 3, seed: int = 0) 
         res = run_closed_loop(spec, "estimate", seed, duration_s=duration_s)
         nstep = len(res.truth)
         in_rates.append(nstep / res.wall_time_s)
-        bare_rates.append(_bare_rate(res.variant, nstep))
+        bare_rates.append(bare_rate(res.variant, nstep))
     assert res is not None
     best_in, best_bare = max(in_rates), max(bare_rates)
     dt_s = float(res.world.dt_s)

@@ -28,12 +28,12 @@ from sim.variant_spec import ModelVariant
 from sim.variants import compile_variant
 from sim.world import World
 
-__all__ = ["TARGET_RATIO", "benchmark_loops", "time_sensors_and_log"]
+__all__ = ["TARGET_RATIO", "bare_rate", "benchmark_loops", "time_sensors_and_log"]
 
 TARGET_RATIO = 0.8
 
 
-def _bare_rate(variant: ModelVariant, nstep: int) -> float:
+def bare_rate(variant: ModelVariant, nstep: int) -> float:
     """Steps per second of ``mj_step`` alone from the home keyframe."""
     compiled = compile_variant(variant)
     world = World(model=compiled.model, source=compiled.label)
@@ -139,7 +139,7 @@ def benchmark_loops(
     full_rates: list[float] = []
     result = None
     for _ in range(repeats):
-        bare_rates.append(_bare_rate(model, nstep))
+        bare_rates.append(bare_rate(model, nstep))
         trot_rates.append(_trot_physics_rate(preset, model, nstep))
         rate, result = _full_run(preset, model, nstep)
         full_rates.append(rate)
