@@ -30,6 +30,8 @@ from estimation.conventions import (
 from estimation.errors import InputError
 from estimation.types import TruthSeries
 
+from .variant_spec import ModelVariant
+from .variants import compile_variant
 from .world import World
 
 __all__ = ["Replay", "ghost_quat"]
@@ -56,12 +58,19 @@ def ghost_quat(q_ws_est: FloatArray, q_wb_true: FloatArray) -> FloatArray:
 class Replay:
     """The robot model, a tracking camera and an offscreen renderer of ``width × height``.
 
+    ``variant``: the model variant the run used (:mod:`sim.variants`; its terrain is drawn),
+    or None for the shipped scene.
+
     Raises:
         InputError: no OpenGL context can be made (``MUJOCO_GL`` unset or not usable).
     """
 
-    def __init__(self, width: int, height: int) -> None:
-        world = World()
+    def __init__(self, width: int, height: int, variant: ModelVariant | None = None) -> None:
+        if variant is None:
+            world = World()
+        else:  # the run's own model: its terrain, mount and payload body are drawn
+            compiled = compile_variant(variant)
+            world = World(model=compiled.model, source=compiled.label)
         self.model, self.data = world.model, world.data
         self.model.vis.global_.offwidth = max(int(self.model.vis.global_.offwidth), width)
         self.model.vis.global_.offheight = max(int(self.model.vis.global_.offheight), height)

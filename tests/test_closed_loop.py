@@ -249,3 +249,21 @@ def test_profile_and_bad_input() -> None:
     off = ControlConfig(reflex_on=False, speed_hold_on=False)
     r = run_closed_loop("push_run", "truth", 0, duration_s=1.0, control=off)
     assert np.all(r.trace.offsets_rad == 0.0)
+
+
+def test_render_replays_a_closed_loop_run_on_its_own_terrain() -> None:
+    """``trotlab render`` rebuilds the run's model from its log record: a closed-loop run's
+    scenario robot with the seed's terrain, a simulate run's named variant, else the shipped
+    scene."""
+    from sim.closed_loop.scenarios import get_cl_scenario
+    from sim.variant_spec import variant_preset
+    from trotlab.experiments.render import run_variant
+
+    record = {"scenario": "rough_run", "seed": 3, "imu_mount": "velcro"}
+    got = run_variant({"trotlab.run": {"closed_loop": record}})
+    assert got == get_cl_scenario("rough_run").variant(3, "velcro")
+    assert got != get_cl_scenario("rough_run").variant(4, "velcro")  # the seed's own ground
+    named = {"trotlab.run": {"model_variant": {"name": "velcro_uphill_5deg"}}}
+    assert run_variant(named) == variant_preset("velcro_uphill_5deg")
+    assert run_variant({"trotlab.run": {"model_variant": {"name": "made_up"}}}) is None
+    assert run_variant({}) is None

@@ -35,8 +35,9 @@ from estimation.logio import read_log
 from estimation.outputs import atomic_file
 from estimation.types import TruthSeries
 from sim.render import Replay, ghost_quat
+from sim.variant_spec import VARIANTS, ModelVariant, variant_preset
 
-__all__ = ["RenderResult", "render_log"]
+__all__ = ["RenderResult", "render_log", "run_variant"]
 
 FloatArray = NDArray[np.float64]
 _CURSOR_RGB = (30, 120, 220)
@@ -137,8 +138,31 @@ def _check(fps: float, height: int, log_path: Path) -> None:
         raise InputError("log file not found", where=str(log_path))
 
 
-def _load(src: Path, estimate: str | None) -> tuple[TruthSeries, Any, str | None]:
-    """The log's truth, the estimate to show (``ekf`` by default, else the first) and its name."""
+def run_variant(metadata: dict[str, Any]) -> ModelVariant | None:
+    """The model a log's run used, from its ``trotlab.run`` record: a closed-loop run's
+    scenario robot (its terrain rebuilt from the scenario and seed), a named variant, or None
+    (the shipped scene, also for a log whose variant is not known here)."""
+    run = metadata.get("trotlab.run") or {}
+    record = run.get("closed_loop")
+    if isinstance(record, dict) and "scenario" in record and "seed" in record:
+        from sim.closed_loop.scenarios import get_cl_scenario
+
+        try:
+            spec = get_cl_scenario(str(record["scenario"]))
+            return spec.variant(int(record["seed"]), record.get("imu_mount"))
+        except (InputError, ValueError, TypeError):
+            return None
+    name = (run.get("model_variant") or {}).get("name") if isinstance(run, dict) else None
+    if isinstance(name, str) and name in VARIANTS:
+        return variant_preset(name)
+    return None
+
+
+def _load(
+    src: Path, estimate: str | None
+) -> tuple[TruthSeries, Any, str | None, ModelVariant | None]:
+    """The log's truth, the estimate to show (``ekf`` by default, else the first), its name,
+    and the run's model variant (:func:`run_variant`)."""
     log = read_log(src)
     truth = log.truth
     if truth is None or len(truth) < 2:
@@ -156,7 +180,8 @@ def _load(src: Path, estimate: str | None) -> tuple[TruthSeries, Any, str | None
             where=str(src),
             fix=f"available: {', '.join(names) or 'none'}",
         )
-    return truth, (log.estimates[estimate] if estimate else None), estimate
+    est = log.estimates[estimate] if estimate else None
+    return truth, est, estimate, run_variant(log.metadata)
 
 
 def _ghost_track(truth: TruthSeries, est: Any) -> FloatArray:
@@ -236,7 +261,7 @@ def render_log(
     _require_video()
     src = Path(log_path)
     _check(fps, height, src)
-    truth, est, name = _load(src, estimate)
+    truth, est, name, variant = _load(src, estimate)
     t_frames, idx = _frame_rows(truth, fps, max_seconds)
     ghost_all = _ghost_track(truth, est) if est is not None else None
     width = int(round(1.25 * height / 16.0)) * 16
@@ -245,7 +270,7 @@ def render_log(
     est_deg = None if ghost_all is None else body_angles_deg(ghost_all, Q_IDENTITY)[shown, :2]
     truth_deg = body_angles_deg(truth.q_wb, Q_IDENTITY)[shown, :2]
     panel = _panel(width, height, truth.t_s[shown], truth_deg, est_deg, name)
-    replay = Replay(width, height)  # first: without an OpenGL context no video file is left
+    replay = Replay(width, height, variant)  # first: without an OpenGL context no video file
     out = Path(out_path)
     try:
         try:
@@ -289,7 +314,7 @@ def render_frame(
     """
     src = Path(log_path)
     _check(30.0, height, src)
-    truth, est, name = _load(src, estimate)
+    truth, est, name, variant = _load(src, estimate)
     t0, t1 = float(truth.t_s[0]), float(truth.t_s[-1])
     t = 0.5 * (t0 + t1) if at_s is None else float(at_s)
     if not (math.isfinite(t) and t0 <= t <= t1):
@@ -301,7 +326,7 @@ def render_frame(
     est_deg = None if ghost_all is None else body_angles_deg(ghost_all, Q_IDENTITY)[shown, :2]
     truth_deg = body_angles_deg(truth.q_wb, Q_IDENTITY)[shown, :2]
     panel = _panel(width, height, truth.t_s[shown], truth_deg, est_deg, name)
-    replay = Replay(width, height)
+    replay = Replay(width, height, variant)
     try:
         left = replay.frame(truth, k, ghost_all[k] if ghost_all is not None else None)
     finally:
