@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib.util
 import os
+import subprocess
 
 import numpy as np
 import pytest
@@ -45,16 +46,22 @@ def _need_video_and_gl() -> None:
 
 def test_render_few_frames(small_log: str, tmp_path, capsys) -> None:
     _need_video_and_gl()
-    import imageio.v2 as imageio
+    import imageio_ffmpeg
 
     out = tmp_path / "trot.mp4"
     code = main(["render", small_log, "-o", str(out), "--fps", "10", "--seconds", "0.35",
                  "--height", "128"])  # fmt: skip
     assert code == 0
     assert "ghost = /estimate/ekf" in capsys.readouterr().out
-    reader = imageio.get_reader(out)
-    frames = [reader.get_data(i) for i in range(reader.count_frames())]
-    reader.close()
+    # Decode with the ffmpeg binary in one subprocess.run: imageio-ffmpeg's frame readers
+    # leave the process's pipes to the garbage collector (an unraisable ResourceWarning).
+    raw = subprocess.run(
+        [imageio_ffmpeg.get_ffmpeg_exe(), "-v", "error", "-i", str(out), "-f", "rawvideo",
+         "-pix_fmt", "rgb24", "-"],
+        capture_output=True,
+        check=True,
+    ).stdout  # fmt: skip
+    frames = np.frombuffer(raw, dtype=np.uint8).reshape(-1, 128, 320, 3)
     assert len(frames) == 4
     assert frames[0].shape == (128, 320, 3)
     # The left half is a rendered scene (not blank), the right half the plot (mostly white).
