@@ -90,3 +90,25 @@ def test_estimate_legged_on_a_log_without_commands_is_one_line(
     assert err.count("\n") == 0 and "/control/block" in err and str(src) in err
     assert "trotlab simulate" in err
     assert not out.exists() and not Path(str(out) + ".partial").exists()
+
+
+def test_evaluate_scores_the_legged_rows_at_their_own_instants(cheetah_log, tmp_path: Path) -> None:
+    """The legged filter's rows describe their own instants (stamp − estimated age), so the
+    evaluation does not shift its reference by the IMU's lag again; other estimates keep the
+    lag (issue 11: the double shift read the pitch 0.86° instead of 0.57° on seed 5)."""
+    from estimation.evaluation import EvaluationOptions, evaluate_log
+    from estimation.evaluation.log import own_instants
+
+    src = tmp_path / "in.mcap"
+    shutil.copy(cheetah_log, src)
+    out = tmp_path / "out.mcap"
+    assert main(["estimate", str(src), "-o", str(out), "--filter", "legged,ekf"]) == 0
+    log = read_log(out)
+    assert own_instants(log, "legged") and not own_instants(log, "ekf")
+    aligned = evaluate_log(log)
+    plain = evaluate_log(log, EvaluationOptions(align=False))
+    assert aligned.reference.alignment is not None and aligned.reference.alignment.offset_s > 0
+    legged = [e.attitude.scores for e in (aligned.estimates["legged"], plain.estimates["legged"])]
+    assert legged[0] == legged[1]  # the lag is not applied to the legged rows
+    ekf = [e.attitude.scores for e in (aligned.estimates["ekf"], plain.estimates["ekf"])]
+    assert ekf[0] != ekf[1]  # but still to the EKF's

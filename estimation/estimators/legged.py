@@ -125,6 +125,9 @@ class LeggedEstimator:
         gyro = np.asarray(imu.gyro_rad_s, dtype=np.float64)
         details: dict[str, Any] = {
             "rows_describe": "accelerometer sample instants (stamp - estimated age)",
+            # The rows carry their own instants: an evaluation must not shift the reference
+            # by the IMU's lag again (estimation.evaluation.log.own_instants).
+            "own_instants": True,
             "age_s_median": float(np.median(age)) if len(age) else float("nan"),
             "legs_rejected_share": float(np.mean(res.legs_rejected != 0)),
             "control_topic": CONTROL_BLOCK,

@@ -286,14 +286,16 @@ class _LogReference:
     def _lag_s(self) -> float:
         return self.info.alignment.offset_s if self.info.alignment is not None else 0.0
 
-    def attitude_at(self, t_s: FloatArray) -> FloatArray:
+    def attitude_at(self, t_s: FloatArray, own_instants: bool = False) -> FloatArray:
+        """The reference attitude at ``t_s``: the truth ``lag`` earlier (the IMU's lag), or
+        at ``t_s`` itself for an estimate whose rows already describe their own instants
+        (:func:`own_instants`), which the lag would shift a second time."""
         if self._mocap is not None:
             return self._mocap.attitude_at(t_s)
+        lag = 0.0 if own_instants else self._lag_s
         q_chip = self.q_bs if self.info.mounting_source == "log" else None
-        q = truth_reference(
-            self.log.truth, t_s, delay_s=self._lag_s, q_bs=q_chip, at=self.truth_point
-        ).q_ws
-        q[_without_truth(np.asarray(t_s) - self._lag_s, self.info)] = np.nan
+        q = truth_reference(self.log.truth, t_s, delay_s=lag, q_bs=q_chip, at=self.truth_point).q_ws
+        q[_without_truth(np.asarray(t_s) - lag, self.info)] = np.nan
         return q
 
     def speed_reference(self) -> SpeedReference | None:
@@ -386,6 +388,15 @@ def _consistency(
     return score_consistency(q_ws, q_ref, cov, nis, keep, int(getattr(est, "nis_dof", 2)))
 
 
+def own_instants(log: Any, name: str) -> bool:
+    """Whether the estimate ``name``'s rows describe their own instants (the legged filter's:
+    each row is the accelerometer sample's instant, stamp − estimated age), as its estimator
+    recorded in the log's run record (``estimates.<name>.own_instants``)."""
+    run = log.run if isinstance(getattr(log, "run", None), dict) else {}
+    info = (run.get("estimates") or {}).get(name)
+    return isinstance(info, dict) and info.get("own_instants") is True
+
+
 def evaluate_log(log: Any, options: EvaluationOptions | None = None) -> LogEvaluation:
     """Score every estimate of a log (see the module docstring).
 
@@ -410,7 +421,7 @@ def evaluate_log(log: Any, options: EvaluationOptions | None = None) -> LogEvalu
     for name, est in sorted(log.estimates.items()):
         q_ws = _sensor_attitude(est)
         keep = est.t_s >= est.t_s[0] + opts.skip_s if len(est) else np.zeros(0, bool)
-        q_ref = ref.attitude_at(est.t_s)
+        q_ref = ref.attitude_at(est.t_s, own_instants(log, name))
         att = score_attitude(est.t_s, q_ws, q_ref, ref.q_bs, keep)
         fa = _forward_accel(log, q_ws, est.t_s, ref_fu, opts) if ref_fu is not None else None
         cons = _consistency(est, q_ws, q_ref, keep)
