@@ -35,8 +35,8 @@ def _open_loop_with_estimate(seed: int, nstep: int):
     live = []
     inner = fb.filter.on_imu
 
-    def keep(t, g, a):  # record what the controller's source got from the filter
-        est = inner(t, g, a)
+    def keep(t, g, a, joints=None):  # record what the controller's source got from the filter
+        est = inner(t, g, a, joints)
         if est is not None:
             live.append(np.concatenate([est.q_wb, est.v_w_mps]))
         return est
@@ -116,3 +116,46 @@ def test_servo_steps_equal_the_batch_servo_model() -> None:
             got[k],
         )
     np.testing.assert_array_equal(got, want)
+
+
+def test_encoder_mode_feeds_the_measured_joint_angles() -> None:
+    """With ``encoders=True`` every IMU read reaches the filter with the joint angles of the
+    truth at the read's time (0.5° noise), not the commanded set-points."""
+    gait = load_preset(preset_path("trot_2p5hz"))
+    world = trot_world(gait, "rigid")
+    cpg = Cpg(gait.cpg, np.random.default_rng(2))
+    servos = ServoBank(gait.servo, np.zeros(len(SERVO_ACTUATORS)))
+    nstep = 2000
+    fb = EstimateFeedback(world, seed=2, nstep=nstep, encoders=True)
+    rec = TruthRecorder(world, nstep)
+    per = round(servos.dt_s / world.dt_s)
+    seen: list[tuple[float, np.ndarray]] = []
+    inner = fb.filter.on_imu
+
+    def keep(t, g, a, joints=None):
+        assert joints is not None
+        seen.append((t, np.asarray(joints).copy()))
+        return inner(t, g, a, joints)
+
+    fb.filter.on_imu = keep  # type: ignore[method-assign]
+    for _ in range(nstep // per):
+        t = float(world.data.time)
+        sp = cpg.step(servos.dt_s)
+        cmd = sp.copy()
+        world.set_servo_targets(servos.update(sp))
+        fb.on_command(t, cmd, cpg.warped_phase_rad(), cpg.amp)
+        for _ in range(per):
+            mujoco.mj_step(world.model, world.data)
+            rec.rows[rec.count] = world.sensordata
+            rec.count += 1
+        fb.after_physics(rec.rows[rec.count - per : rec.count])
+    truth = rec.truth()
+    names = list(truth.joint_names)
+    cols = [names.index(n) for n in fb.filter.description.servo_order]
+    t_read = fb.imu.plan.t_read[: len(seen)]
+    want = np.stack([np.interp(t_read, truth.t_s, truth.joint_pos_rad[:, c]) for c in cols], 1)
+    got = np.stack([q for _, q in seen])
+    err = got - want
+    assert len(seen) > 90
+    assert abs(np.std(err) - np.radians(0.5)) < np.radians(0.1)  # the encoders' noise only
+    assert np.max(np.abs(np.mean(err, axis=0))) < np.radians(0.15)

@@ -180,9 +180,22 @@ class EstimateFeedback:
         out = self.imu.reads_out
         self._next_read_s = float(plan.t_read[out]) if out < len(plan.t_read) else float("inf")
 
+    def _encoders_at(self, t_read_s: float) -> NDArray[np.float64]:
+        """The encoders' reading at a true read time: the joint angles interpolated between
+        the two physics rows around it, plus 0.5° white noise."""
+        t = self.imu.plan.t_s
+        n = self._joint_rows
+        j = min(max(int(np.searchsorted(t[:n], t_read_s, side="right")) - 1, 0), n - 2)
+        u = min(max((t_read_s - t[j]) / (t[j + 1] - t[j]), 0.0), 1.0)
+        q = self._joints[j] + u * (self._joints[j + 1] - self._joints[j])
+        return q + self._encoder_rng.normal(0.0, _ENCODER_NOISE_RAD, q.shape)
+
     def _consume(self, reads: ImuReads) -> None:
         for k in range(len(reads)):
-            est = self.filter.on_imu(float(reads.t_s[k]), reads.gyro_rad_s[k], reads.accel_mps2[k])
+            joints = self._encoders_at(float(reads.t_read_s[k])) if self.encoders else None
+            est = self.filter.on_imu(
+                float(reads.t_s[k]), reads.gyro_rad_s[k], reads.accel_mps2[k], joints
+            )
             if est is not None:
                 self._latest = observation_of(
                     est, float(reads.t_read_s[k]), float(reads.t_s[k]) - float(est.age_s)
