@@ -95,10 +95,10 @@ def interp(t_src: FloatArray, x: FloatArray, t_dst: FloatArray) -> FloatArray:
 
 
 @lru_cache(maxsize=32)
-def _chip_filter(cutoff_hz: float, fs_hz: float) -> tuple[FloatArray, FloatArray]:
-    """Second-order sections and unit initial state of a chip's 2nd-order Butterworth."""
-    sos = signal.butter(2, cutoff_hz, btype="low", fs=fs_hz, output="sos")
-    return sos, signal.sosfilt_zi(sos)
+def _chip_filter(cutoff_hz: float, fs_hz: float) -> FloatArray:
+    """Second-order sections of a chip's 2nd-order Butterworth (its start state:
+    :func:`filter_start`)."""
+    return signal.butter(2, cutoff_hz, btype="low", fs=fs_hz, output="sos")
 
 
 def _gauss_markov(w: FloatArray, sigma: float, tau_s: float, dt_s: float) -> FloatArray:
@@ -371,7 +371,7 @@ def chip_filter(spec: ChipSpec, fs_hz: float, params: ImuParams) -> FloatArray |
     the IMU model on a short run.)"""
     if not params.on("lowpass") or spec.lowpass_hz >= 0.45 * fs_hz:
         return None
-    return _chip_filter(float(spec.lowpass_hz), round(float(fs_hz), 6))[0]
+    return _chip_filter(float(spec.lowpass_hz), round(float(fs_hz), 6))
 
 
 def sos_filter(sos: FloatArray, x: FloatArray, zi: FloatArray) -> FloatArray:
