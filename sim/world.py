@@ -127,6 +127,11 @@ class World:
             self.model.actuator_forcelimited[i] = 1
 
     # --- stepping -----------------------------------------------------------------------------
+    @property
+    def servo_actuator_ids(self) -> NDArray[np.intp]:
+        """Actuator indices of the 8 servos, in the order of ``SERVO_ACTUATORS``."""
+        return self._act_ids
+
     def set_servo_targets(self, targets_rad: NDArray[np.float64]) -> None:
         """Write the 8 servo set-points (order of ``SERVO_ACTUATORS``), rad."""
         self.data.ctrl[self._act_ids] = targets_rad

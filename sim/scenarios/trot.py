@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import mujoco
+import mujoco.rollout
 import numpy as np
 from numpy.typing import NDArray
 
@@ -41,6 +42,7 @@ __all__ = [
 ]
 
 _RAMP_S = 1.0  # Time after the stand phase excluded from "steady" gait numbers (s).
+_ROLLOUT_STEPS = 4000  # Physics steps per rollout call: bounds its control and state buffers.
 
 
 def period_steps(world: World, servos: ServoBank) -> int:
@@ -88,23 +90,48 @@ def trot_loop(
             mj_step(m, d, n)
             done += n
         return
-    # One truth row per step, copied as bytes between flat memoryviews of the live
-    # sensordata row and the recorder's C-contiguous array: a slice assignment is a plain
-    # memcpy, about three times cheaper than numpy's ``rows[k] = live``.
-    live = memoryview(world.sensordata).cast("B")
-    row_nb = live.nbytes
-    rows = memoryview(recorder.rows).cast("B")
-    start = recorder.count * row_nb
-    end = start + nstep * row_nb
-    period_nb = per_ctrl * row_nb
-    while start < end:
-        set_targets(control())
-        stop = min(start + period_nb, end)
-        for a in range(start, stop, row_nb):
-            mj_step(m, d)
-            rows[a : a + row_nb] = live
-        start = stop
+    # One truth row per step. The controller never reads the physics, so a stretch's
+    # set-points are computed first and MuJoCo's rollout (mujoco.rollout) steps the stretch in
+    # C, writing each step's sensordata row straight into the recorder: bit for bit the rows of
+    # a Python mj_step loop (tests/test_trot_rollout.py), without a Python call per step.
+    ids = world.servo_actuator_ids
+    rows = recorder.rows
+    chunk = per_ctrl * max(1, _ROLLOUT_STEPS // per_ctrl)  # whole control periods
+    done = 0
+    while done < nstep:
+        k = min(chunk, nstep - done)
+        nper = -(-k // per_ctrl)
+        ctrl = np.repeat(d.ctrl[None], nper, axis=0)  # other actuators keep their value
+        for j in range(nper):
+            ctrl[j, ids] = control()
+        a = recorder.count + done
+        _rollout(m, d, np.repeat(ctrl, per_ctrl, axis=0)[:k], rows[a : a + k])
+        done += k
     recorder.count += nstep
+
+
+def _rollout(
+    m: mujoco.MjModel, d: mujoco.MjData, ctrl: NDArray[np.float64], out: NDArray[np.float64]
+) -> None:
+    """Step ``d`` ``len(ctrl)`` times with the actuator controls ``ctrl`` (one row per step),
+    writing each step's ``sensordata`` into ``out`` (a C-contiguous (k, nsensordata) view).
+
+    The rollout starts from ``d``'s full physics state and its solver warm start, so it
+    continues exactly where a Python loop would; ``d`` ends in the last step's state.
+    """
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state = np.empty(mujoco.mj_stateSize(m, spec))
+    mujoco.mj_getState(m, d, state, spec)
+    _, sensordata = mujoco.rollout.rollout(
+        m,
+        d,
+        state[None],
+        ctrl[None],
+        initial_warmstart=d.qacc_warmstart[None].copy(),
+        sensordata=out[None],
+    )
+    if not np.shares_memory(sensordata, out):  # a copy would leave the recorder unfilled
+        out[...] = sensordata[0]
 
 
 def trot_world(preset: GaitPreset, variant: ModelVariant | str = "rigid") -> World:
