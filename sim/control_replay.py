@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 
 from estimation.types import ControlSeries
 
-from .cpg import Cpg, GaitPreset
+from .cpg import Cpg, GaitPreset, control_frames
 from .scenarios.base import ScenarioResult, StreamedResult
 from .servo import ServoBank
 from .world import SERVO_ACTUATORS
@@ -95,16 +95,7 @@ def replay_controller(
     nstep = max(1, round(duration_s / physics_dt))
     n = (nstep + per_ctrl - 1) // per_ctrl
     t = np.arange(n) * (per_ctrl * physics_dt)
-    cmd = np.empty((n, 8))
-    srv = np.empty((n, 8))
-    phase = np.empty((n, 4))
-    amp = np.empty((n, 4))
-    for k in range(n):
-        sp = cpg.step(servos.dt_s)
-        cmd[k] = sp
-        srv[k] = servos.update(sp)
-        phase[k] = cpg.warped_phase_rad()
-        amp[k] = cpg.amp
+    cmd, srv, phase, amp = control_frames(cpg, servos, n)
     return ControlLog(t, cmd, srv, phase, amp)
 
 

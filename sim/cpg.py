@@ -44,6 +44,7 @@ __all__ = [
     "Cpg",
     "CpgParams",
     "GaitPreset",
+    "control_frames",
     "control_step",
     "cpg_kernel",
     "load_preset",
@@ -282,6 +283,28 @@ def _control_step(
     servo_kernel(servo_buf, cpg_buf[_OUT : _OUT + 8])
 
 
+@numba.njit(cache=True)
+def _control_frames(
+    cpg_buf: NDArray[np.float64],
+    servo_buf: NDArray[np.float64],
+    dt_s: float,
+    command: NDArray[np.float64],
+    servo: NDArray[np.float64],
+    phase: NDArray[np.float64],
+    amplitude: NDArray[np.float64],
+) -> None:
+    nout = servo.shape[1]
+    for k in range(command.shape[0]):
+        _control_step(cpg_buf, servo_buf, dt_s)
+        for j in range(8):
+            command[k, j] = cpg_buf[_OUT + j]
+        for j in range(nout):
+            servo[k, j] = servo_buf[servo_buf.shape[0] - nout + j]
+        _warped_phases(cpg_buf, phase[k])
+        for i in range(4):
+            amplitude[k, i] = cpg_buf[_AMP + i]
+
+
 class Cpg:
     """Four coupled phase oscillators producing hip and knee set-points.
 
@@ -391,6 +414,29 @@ class Cpg:
         """Current 8 set-points without advancing (see :meth:`step`)."""
         _cpg_setpoints(self.buf)
         return self._out
+
+
+def control_frames(
+    cpg: Cpg, servos: ServoBank, n: int
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """``n`` controller frames in one compiled call: what ``n`` calls of :func:`control_step`
+    do to ``cpg`` and ``servos``, with each frame's outputs kept.
+
+    Returns:
+        ``(command_rad, servo_rad, phase_rad, amplitude)``: (n, 8) CPG set-points, (n, 8)
+        set-points after the servo model, (n, 4) warped phase in [0, 2π), (n, 4) oscillator
+        amplitudes — the values of :meth:`Cpg.step`, :meth:`ServoBank.update`,
+        :meth:`Cpg.warped_phase_rad` and :attr:`Cpg.amp` after each frame.
+
+    Raises:
+        ValueError: the bank does not have 8 servos.
+    """
+    if servos.n != 8:
+        raise ValueError(f"the trot controller drives 8 servos, the bank has {servos.n}")
+    command, servo = np.empty((n, 8)), np.empty((n, 8))
+    phase, amplitude = np.empty((n, 4)), np.empty((n, 4))
+    _control_frames(cpg.buf, servos.buf, float(servos.dt_s), command, servo, phase, amplitude)
+    return command, servo, phase, amplitude
 
 
 def control_step(cpg: Cpg, servos: ServoBank) -> Callable[[], NDArray[np.float64]]:

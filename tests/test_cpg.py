@@ -10,7 +10,15 @@ import numpy as np
 import pytest
 
 from estimation.errors import InputError
-from sim.cpg import Cpg, CpgParams, GaitPreset, control_step, load_preset, preset_path
+from sim.cpg import (
+    Cpg,
+    CpgParams,
+    GaitPreset,
+    control_frames,
+    control_step,
+    load_preset,
+    preset_path,
+)
 from sim.servo import ServoBank, ServoParams
 
 DT_S = 0.01
@@ -195,3 +203,22 @@ def test_servo_bank_checks_the_command_shape() -> None:
     assert np.all(np.abs(bank.setpoint_rad) < 1.0)
     with pytest.raises(ValueError, match="8 servos"):
         control_step(Cpg(CpgParams(), np.random.default_rng(0)), bank)
+
+
+def test_control_frames_equal_the_frame_by_frame_calls():
+    """The compiled frame recorder (sim.control_replay's replay) keeps exactly what a loop of
+    Cpg.step, ServoBank.update, warped_phase_rad and amp gives, frame by frame."""
+    gait = load_preset(preset_path("trot_2p5hz"))
+    params = replace(gait.cpg, stand_s=0.3)
+    a_cpg, a_srv = Cpg(params, np.random.default_rng(4)), ServoBank(gait.servo, np.zeros(8))
+    b_cpg, b_srv = Cpg(params, np.random.default_rng(4)), ServoBank(gait.servo, np.zeros(8))
+    cmd, srv, phase, amp = control_frames(a_cpg, a_srv, 250)
+    for k in range(250):
+        sp = b_cpg.step(b_srv.dt_s)
+        np.testing.assert_array_equal(cmd[k], sp)
+        np.testing.assert_array_equal(srv[k], b_srv.update(sp))
+        np.testing.assert_array_equal(phase[k], b_cpg.warped_phase_rad())
+        np.testing.assert_array_equal(amp[k], b_cpg.amp)
+    np.testing.assert_array_equal(a_cpg.buf, b_cpg.buf)
+    np.testing.assert_array_equal(a_srv.buf, b_srv.buf)
+    assert np.ptp(amp) > 0.5 and np.ptp(srv) > 0.1  # the frames cover the start and the gait
