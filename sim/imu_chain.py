@@ -390,8 +390,17 @@ def sos_filter(sos: FloatArray, x: FloatArray, zi: FloatArray) -> FloatArray:
 
 def filter_start(sos: FloatArray, first_row: FloatArray) -> FloatArray:
     """Initial state (s, 2, c) of the sections at steady state on ``first_row`` (c,)."""
-    zi0 = signal.sosfilt_zi(sos)
+    zi0 = _unit_start(np.ascontiguousarray(sos, dtype=np.float64).tobytes())
     return np.ascontiguousarray(zi0[:, :, None] * np.asarray(first_row)[None, None, :])
+
+
+@lru_cache(maxsize=32)
+def _unit_start(sos_bytes: bytes) -> FloatArray:
+    """:func:`scipy.signal.sosfilt_zi` of the sections whose float64 bytes are given (cached:
+    a run starts each chip's filter once, and the design is the same run after run)."""
+    zi = signal.sosfilt_zi(np.frombuffer(sos_bytes).reshape(-1, 6))
+    zi.setflags(write=False)
+    return zi
 
 
 def physics_rate_hz(t_s: FloatArray) -> float:
