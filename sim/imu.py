@@ -191,7 +191,7 @@ def _read_count(t: FloatArray, params: ImuParams) -> int:
     """Number of driver reads in the truth's span; :class:`InputError` for a bad truth."""
     if len(t) < 2 or not np.all(np.diff(t) > 0.0):
         raise InputError("truth must have ≥ 2 strictly increasing times", where="truth.t_s")
-    n = int(np.floor((float(t[-1]) - float(t[0])) * float(params.rate_hz) + 1e-9))
+    n = int(np.floor((float(t[-1]) - float(t[0])) / _read_period_s(params) + 1e-9))
     if n < 1:
         raise InputError(
             f"truth lasts {t[-1] - t[0]:g} s, shorter than one IMU period", where="truth.t_s"
@@ -199,12 +199,27 @@ def _read_count(t: FloatArray, params: ImuParams) -> int:
     return n
 
 
+def _read_period_s(params: ImuParams) -> float:
+    """The driver's true read period: the nominal one, longer by ``stamp_period_error``."""
+    slow = params.stamp_period_error if params.on("timebase") else 0.0
+    return (1.0 + slow) / float(params.rate_hz)
+
+
+def _stamps(t_read: FloatArray, t0: float, params: ImuParams) -> FloatArray:
+    """The timestamps the driver writes: the read times, or with ``timebase`` on, its sample
+    index on the nominal period (read k stamped ``t0 + k / rate_hz``; the true read, jitter
+    and all, is later by about ``stamp_period_error`` × k periods)."""
+    if params.stamp_period_error == 0.0 or not params.on("timebase"):
+        return t_read
+    return t0 + np.arange(1, t_read.shape[0] + 1) / float(params.rate_hz)
+
+
 def _read_timing(
     t: FloatArray, n: int, params: ImuParams, z_jitter: FloatArray
 ) -> tuple[FloatArray, ReadTiming]:
     """True read times (N,) and what each read can see."""
     t0, t1 = float(t[0]), float(t[-1])
-    period = 1.0 / float(params.rate_hz)
+    period = _read_period_s(params)
     t_read = t0 + period * np.arange(1, n + 1)
     if params.on("jitter"):
         jit = np.clip(params.jitter_std_s * z_jitter, -0.45 * period, 0.45 * period)
@@ -304,7 +319,9 @@ def plan_imu(t_s: FloatArray, params: ImuParams, rng: np.random.Generator) -> Im
     dropped = (draws.drop < params.drop_probability) if params.on("drops") else np.zeros(n, bool)
     # A read before the gyro's or accel's first sample has nothing to return: missing.
     dropped = dropped | gyro.grid.early | accel.grid.early
-    t_report = t_read + (params.time_offset_s if params.on("time_offset") else 0.0)
+    t_report = _stamps(t_read, float(t[0]), params) + (
+        params.time_offset_s if params.on("time_offset") else 0.0
+    )
     return ImuPlan(
         params=params,
         t_s=t,

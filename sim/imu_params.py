@@ -56,7 +56,9 @@ ERROR_TERMS: tuple[str, ...] = (
     "drops",  # dropped samples
     "time_offset",  # constant offset of the reported timestamps
     "latency",  # delay between the chip's sample and the driver's read
+    "timebase",  # the driver's reads slower than the period its timestamps assume
 )
+
 
 @dataclass(frozen=True)
 class ImuParams:
@@ -73,6 +75,13 @@ class ImuParams:
         drop_probability: probability that a read is lost, per sample.
         time_offset_s: constant offset added to every reported timestamp, s.
         latency_s: delay between the chip's newest sample and the read that returns it, s.
+        stamp_period_error: fraction by which the driver's real read period exceeds the period
+            its timestamps assume (term ``timebase``). A loop that sleeps one period after
+            each read and writes sample k as k / ``rate_hz`` (the report's driver wrote its
+            50 Hz samples to a text file, §6.1, and the report resampled MoCap "to 50 Hz" and
+            offset it by hand, §6.2) runs slow by the read's own duration: its stamps fall
+            behind the true read times by ``stamp_period_error`` × t. 0 (default): the
+            stamps are the read times, as the project's recorder writes them.
         enabled: error terms that are on (subset of :data:`ERROR_TERMS`).
         name: preset name, for the log metadata.
     """
@@ -89,6 +98,7 @@ class ImuParams:
     drop_probability: float = 0.002
     time_offset_s: float = 0.0
     latency_s: float = 0.001
+    stamp_period_error: float = 0.0
     enabled: frozenset[str] = frozenset(ERROR_TERMS)
     name: str = "seed_2012"
 
@@ -127,6 +137,14 @@ class ImuParams:
             raise InputError(
                 f"jitter {self.jitter_std_s:g} s is more than half the period",
                 where="imu.jitter_std_s",
+            )
+        if not (
+            isinstance(self.stamp_period_error, int | float)
+            and 0.0 <= self.stamp_period_error < 0.5
+        ):
+            raise InputError(
+                f"must be in [0, 0.5), got {self.stamp_period_error!r}",
+                where="imu.stamp_period_error",
             )
         if not math.isfinite(self.time_offset_s):
             raise InputError("must be finite", where="imu.time_offset_s")
@@ -201,11 +219,23 @@ def _better() -> ImuParams:
     )
 
 
+def _report_2012() -> ImuParams:
+    """The seed's chips as the report's driver logged them: reads 1.5 % slower than the 50 Hz
+    its sample stamps assume (``stamp_period_error``; an estimate fitted on training seeds,
+    see models/cheetah_cub/README.md, "The report's time base")."""
+    return dataclasses.replace(_seed_2012(), stamp_period_error=0.015, name="report_2012")
+
+
 def _ideal() -> ImuParams:
     return ImuParams(enabled=frozenset(), name="ideal")
 
 
-PRESETS = {"seed_2012": _seed_2012, "better": _better, "ideal": _ideal}
+PRESETS = {
+    "seed_2012": _seed_2012,
+    "report_2012": _report_2012,
+    "better": _better,
+    "ideal": _ideal,
+}
 
 
 def load_imu_params(path: str | Path, base: str = "seed_2012") -> ImuParams:

@@ -264,6 +264,28 @@ def test_timing_drops_offset_and_stale_flags() -> None:
     np.testing.assert_allclose(t_from_counts, imu.temp_C[ok])
 
 
+def test_index_stamped_time_base_falls_behind_the_reads() -> None:
+    """``stamp_period_error`` ε: the reads come (1 + ε) periods apart on the true clock while
+    the stamps count nominal periods, so the stamps lag the reads by ε·t; the chip samples
+    still follow the true read times."""
+    truth = _still_truth(10.0, rate_hz=1000.0)
+    eps = 0.015
+    seed = preset("seed_2012")
+    slow = seed.replace(stamp_period_error=eps)
+    a = simulate_imu(truth, seed, np.random.default_rng(4))
+    b = simulate_imu(truth, slow, np.random.default_rng(4))
+    np.testing.assert_array_equal(a.imu.t_s, a.state.t_s)  # default: stamps are the reads
+    k = np.arange(1, len(b.imu) + 1)
+    np.testing.assert_allclose(b.imu.t_s, k / 50.0, atol=1e-12)  # the sample index
+    lag = b.state.t_s - b.imu.t_s
+    np.testing.assert_allclose(lag, eps * k / 50.0, atol=5 * seed.jitter_std_s)
+    assert len(b.imu) == int(10.0 * 50.0 / (1.0 + eps))  # fewer reads in the same 10 s
+    # The term switches off like any other: the stamps are the read times again.
+    c = simulate_imu(truth, slow.without("timebase"), np.random.default_rng(4))
+    np.testing.assert_array_equal(c.imu.t_s, c.state.t_s)
+    assert preset("report_2012").stamp_period_error == pytest.approx(0.015)
+
+
 def test_deterministic_and_terms_independent(calib_truth: TruthSeries) -> None:
     a = simulate_imu(calib_truth, preset(), np.random.default_rng(11))
     b = simulate_imu(calib_truth, preset(), np.random.default_rng(11))
@@ -306,6 +328,8 @@ def test_presets() -> None:
         (lambda: ImuParams(rate_hz=2000.0), "imu.rate_hz"),
         (lambda: ImuParams(rate_hz=20.0), "imu.rate_hz"),
         (lambda: ImuParams(drop_probability=1.5), "imu.drop_probability"),
+        (lambda: ImuParams(stamp_period_error=-0.01), "imu.stamp_period_error"),
+        (lambda: ImuParams(stamp_period_error=0.7), "imu.stamp_period_error"),
         (lambda: ImuParams(enabled=frozenset({"nosie"})), "imu.enabled"),
         (lambda: TemperatureParams(ambient_C=120.0), "temperature.ambient_C"),
         (lambda: ImuParams.from_dict({"gyro": {"bogus": 1}}), "imu.gyro"),
@@ -323,7 +347,7 @@ def test_bad_parameters_name_the_field(make, field: str) -> None:
 def test_params_round_trip_through_json() -> None:
     import json
 
-    for name in ("seed_2012", "better", "ideal"):
+    for name in ("seed_2012", "report_2012", "better", "ideal"):
         p = preset(name)
         assert ImuParams.from_dict(json.loads(json.dumps(p.to_dict()))) == p
 

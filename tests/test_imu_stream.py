@@ -44,7 +44,12 @@ def _run(variant: str, duration_s: float, chunk: int, imu_preset: str, seed: int
 
 @pytest.mark.parametrize(
     ("variant", "chunk", "imu_preset"),
-    [("rigid", 1, "seed_2012"), ("velcro", 3, "seed_2012"), ("rigid", 2, "ideal")],
+    [
+        ("rigid", 1, "seed_2012"),
+        ("velcro", 3, "seed_2012"),
+        ("rigid", 2, "ideal"),
+        ("velcro", 2, "report_2012"),
+    ],
 )
 def test_in_loop_reads_equal_the_offline_chain(variant: str, chunk: int, imu_preset: str) -> None:
     truth, stream, reads = _run(variant, 2.0, chunk, imu_preset, seed=5)

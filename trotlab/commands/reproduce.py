@@ -92,16 +92,20 @@ def _handler(args: argparse.Namespace) -> int:
         raise InputError("--scheduler needs --seeds", "--scheduler", "add --seeds A-B")
     out = check_output_folder(args.output, force=args.force)
     if seeds is not None:
-        if args.variant is not None:
+        if args.variant is not None or args.imu != "seed_2012":
             raise InputError(
-                "--variant is not supported with --seeds yet",
-                "--variant",
-                "judge over seeds on cheetah_run's default model, or run one seed with --variant",
+                "--variant and --imu are not supported with --seeds yet",
+                "--variant/--imu",
+                "judge over seeds on the default robot and IMU, or run one seed with them",
             )
         return _over_seeds(args, seeds, out)
-    with as_options({"variant": "--variant"}):
+    with as_options({"variant": "--variant", "IMU preset": "--imu"}):
         cfg = ReproduceConfig.make(
-            seed=args.seed, quick=args.quick, ablations=args.ablations, variant=args.variant
+            seed=args.seed,
+            quick=args.quick,
+            ablations=args.ablations,
+            variant=args.variant,
+            imu_preset=args.imu,
         )
     n_steps = 5 + cfg.n_cheetah_runs + (7 if cfg.ablations else 0)
     # Built in DIR.partial/; DIR (an older report with --force) is replaced only once complete.
@@ -144,6 +148,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="NAME",
         help="robot model of the cheetah_runs (default: cheetah_run's, velcro; rigid = the "
         "shipped model)",
+    )
+    p.add_argument(
+        "--imu",
+        default="seed_2012",
+        metavar="PRESET",
+        help="IMU preset of every simulated recording (default seed_2012; report_2012 = the same "
+        "chips stamped as the report's driver logged them, 1.5 %% slow)",
     )
     p.add_argument(
         "--seeds",

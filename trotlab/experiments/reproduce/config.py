@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 from estimation.ekf_attitude import AttitudeEkfParams
 from estimation.errors import InputError
+from sim.imu_params import preset as imu_params_preset
 from sim.scenarios import get_scenario
 from sim.variant_spec import variant_preset
 
@@ -72,6 +73,7 @@ class ReproduceConfig:
         quick: bool = False,
         ablations: bool = False,
         variant: str | None = None,
+        imu_preset: str = "seed_2012",
     ) -> ReproduceConfig:
         """The full configuration, or the quick one (3 runs, shorter hand-held runs).
 
@@ -84,6 +86,7 @@ class ReproduceConfig:
             )
         if variant is not None:
             variant_preset(variant)
+        imu_params_preset(imu_preset)  # an unknown name is an InputError naming the presets
         if quick:
             return cls(
                 seed=seed,
@@ -94,11 +97,17 @@ class ReproduceConfig:
                 n_ablation_runs=3,
                 long_run_s=30.0,
                 variant=variant,
+                imu_preset=imu_preset,
             )
-        return cls(seed=seed, ablations=ablations, n_ablation_runs=6, variant=variant)
+        return cls(
+            seed=seed,
+            ablations=ablations,
+            n_ablation_runs=6,
+            variant=variant,
+            imu_preset=imu_preset,
+        )
 
     @property
     def variant_name(self) -> str:
         """The trotting robot's model variant (the default resolved)."""
         return self.variant or get_scenario("cheetah_run").default_variant
-
