@@ -372,6 +372,23 @@ class Cpg:
             raise ValueError(f"hip amplitude must be >= 0, got {amplitude_rad}")
         self.buf[_HIP_AMP] = amplitude_rad
 
+    @property
+    def knee_amplitude_rad(self) -> NDArray[np.float64]:
+        """Current swing flexion A_knee of FL, FR, RL, RR (4,), rad (a copy)."""
+        return self.buf[_KNEE_AMP : _KNEE_AMP + 4].copy()
+
+    def set_knee_amplitude_rad(self, amplitude_rad: NDArray[np.float64]) -> None:
+        """Change the swing flexion A_knee of FL, FR, RL, RR from the next set-points on
+        (0: the swing legs keep their feet down).
+
+        Raises:
+            ValueError: not 4 finite values >= 0.
+        """
+        a = np.asarray(amplitude_rad, dtype=float)
+        if a.shape != (4,) or not np.all(np.isfinite(a)) or np.any(a < 0.0):
+            raise ValueError(f"knee amplitudes must be 4 finite values >= 0, got {amplitude_rad}")
+        self.buf[_KNEE_AMP : _KNEE_AMP + 4] = a
+
     def step(self, dt_s: float) -> NDArray[np.float64]:
         """Advance the oscillators by ``dt_s`` and return the 8 set-points (rad).
 

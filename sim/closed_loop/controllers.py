@@ -23,7 +23,20 @@ controllers and their sum:
   worse (flexing the high side, extending the low side; gains 1-4 rad/rad, deadbands 5-8°),
   the trot's diagonal support gives the knees no roll authority. The hips do not take part
   (the Cheetah-cub has no abduction joint).
-- :class:`ControllerSum`: several controllers at once (speed hold plus reflex).
+- :class:`BraceReflex`: the push reflex. A lateral push tips the trotting robot over the
+  diagonal line of its two stance feet; the swing feet, in the air, cannot catch it, and
+  without abduction no foot can step sideways. The reflex watches the roll's deviation from
+  its slow baseline (the gait's mean roll and the estimator's roll offset), led by the roll
+  rate (``deviation + lead_s · rate``: the rate is seen before the angle grows); when that
+  passes ``trigger_rad`` the robot *braces*: within ``rise_s`` the hip amplitude and the
+  swing flexion go to zero, so all four feet stand (a support ±6 cm wide instead of a
+  line), and every knee flexes by ``knee_flex_rad`` (a lower trunk needs a larger roll to
+  tip over its feet). After ``hold_s`` without a new trigger the gait comes back over
+  ``release_s``. On the tuning seeds (100-119, push_run) bracing asymmetrically was worse
+  than bracing evenly: flexing the low side (the side it rolls towards) by 0.5 rad took the
+  truth-fed falls from 4 to 15 of 20, extending the high side's as well to 20; the even
+  crouch (0.3 rad) halved the falls of the stand alone (truth-fed 6 -> 2, 3.5 N pushes).
+- :class:`ControllerSum`: several controllers at once (speed hold plus reflexes).
 """
 
 from __future__ import annotations
@@ -42,6 +55,8 @@ from .speed_map import SpeedMap
 
 __all__ = [
     "AttitudeReflex",
+    "BraceParams",
+    "BraceReflex",
     "Controller",
     "ControllerSum",
     "ReflexParams",
@@ -250,6 +265,129 @@ class AttitudeReflex:
         for leg in range(4):  # plain floats: once per control tick
             k = _PITCH_SIGN[leg] * pitch_cmd + _ROLL_SIGN[leg] * roll_cmd
             self._offsets[4 + leg] = min(max(k, 0.0), cap_off)
+        return self._offsets.copy()
+
+
+@dataclass(frozen=True)
+class BraceParams:
+    """Trigger and posture of the push reflex (:class:`BraceReflex`).
+
+    Defaults chosen on the tuning seeds 100-119 of ``push_run`` (truth and estimate fed);
+    the trigger leaves the gait alone on flat ground: no brace in 12 push-free 6.5 s trots
+    per feedback mode (seeds 100-111), with a delay of 57 ms (truth) / 64 ms (estimate)
+    from the start of a 3.5 N push.
+
+    Attributes:
+        trigger_rad: the led roll deviation that starts a brace, rad (the trot's own rocking
+            reaches ±4° about its mean).
+        lead_s: how far ahead the roll rate leads the deviation, s.
+        rate_lowpass_s: time constant of the low-pass on the roll rate (differences of
+            successive observations), s.
+        baseline_s: time constant of the roll baseline (a low-pass of the roll, held while
+            braced), s.
+        hold_s: a brace lasts this long after the last trigger, s.
+        rise_s: time to reach the full brace, s.
+        release_s: time to give the gait back, s.
+        knee_flex_rad: knee flexion of every leg in the full brace, rad.
+        start_s: the reflex arms from this time on (after the gait's ramp-in), s.
+    """
+
+    trigger_rad: float = math.radians(7.0)
+    lead_s: float = 0.05
+    rate_lowpass_s: float = 0.02
+    baseline_s: float = 1.0
+    hold_s: float = 0.4
+    rise_s: float = 0.02
+    release_s: float = 0.3
+    knee_flex_rad: float = 0.3
+    start_s: float = 1.5
+
+    def __post_init__(self) -> None:
+        for name in ("lead_s", "rate_lowpass_s", "baseline_s", "hold_s", "rise_s", "release_s"):
+            if not getattr(self, name) >= 0.0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+        if not self.trigger_rad > 0.0:
+            raise ValueError(f"trigger_rad must be > 0, got {self.trigger_rad}")
+
+
+class BraceReflex:
+    """The push reflex: stand on four crouched legs while the roll runs away (module
+    docstring).
+
+    It acts on the CPG after the speed hold (put it after :class:`SpeedHold` in a
+    :class:`ControllerSum`): the hip amplitude and swing flexion the gait would use are
+    scaled by ``1 - level``, where ``level`` rises to 1 in ``rise_s`` while braced and falls
+    back in ``release_s``; the knees get ``level · knee_flex_rad``. Without a valid
+    observation it never triggers (open loop runs the gait unchanged).
+
+    Args:
+        params: trigger and posture.
+        dt_s: control period, s.
+
+    Attributes:
+        level: current brace level in [0, 1].
+        triggers_s: tick times at which a brace started.
+    """
+
+    def __init__(self, params: BraceParams, dt_s: float) -> None:
+        self.params = params
+        self.dt_s = float(dt_s)
+        self.level = 0.0
+        self.triggers_s: list[float] = []
+        self.baseline_rad = float("nan")
+        self.rate_rad_s = 0.0
+        self._last: tuple[float, float] | None = None  # (instant described, roll), newest
+        self._until_s = -math.inf
+        self._hip_gait = float("nan")  # the gait's hip amplitude, and the value last written
+        self._hip_set = float("nan")
+        self._knee_gait: NDArray[np.float64] | None = None
+        self._offsets = np.zeros(8)
+
+    def deviation_rad(self, roll_rad: float) -> float:
+        """The roll's deviation from the baseline (0 before any observation)."""
+        return roll_rad - self.baseline_rad if math.isfinite(self.baseline_rad) else 0.0
+
+    def _observe(self, obs: Observation) -> None:
+        p = self.params
+        t_est = obs.t_s - obs.age_s  # the instant the observation describes
+        last = self._last
+        if last is not None and t_est > last[0] + 1e-9:  # a new observation
+            dt = t_est - last[0]
+            raw = (obs.roll_rad - last[1]) / dt
+            self.rate_rad_s += dt / (p.rate_lowpass_s + dt) * (raw - self.rate_rad_s)
+        if last is None or t_est > last[0] + 1e-9:
+            self._last = (t_est, obs.roll_rad)
+        if not math.isfinite(self.baseline_rad):
+            self.baseline_rad = obs.roll_rad
+        elif self.level == 0.0:  # held while braced: the push is not the gait's mean
+            a = self.dt_s / (p.baseline_s + self.dt_s)
+            self.baseline_rad += a * (obs.roll_rad - self.baseline_rad)
+        led = self.deviation_rad(obs.roll_rad) + p.lead_s * self.rate_rad_s
+        if obs.t_s >= p.start_s and abs(led) > p.trigger_rad:
+            if obs.t_s >= self._until_s:
+                self.triggers_s.append(obs.t_s)
+            self._until_s = obs.t_s + p.hold_s
+
+    def act(self, obs: Observation, cpg: Cpg) -> NDArray[np.float64]:
+        p = self.params
+        hip = cpg.hip_amplitude_rad
+        if hip != self._hip_set:  # someone else (the speed hold) set it: the gait's value
+            self._hip_gait = hip
+        if obs.valid and math.isfinite(obs.roll_rad):
+            self._observe(obs)
+        if obs.t_s < self._until_s:
+            self.level = min(1.0, self.level + self.dt_s / p.rise_s) if p.rise_s > 0.0 else 1.0
+        elif self.level > 0.0:
+            self.level = max(0.0, self.level - self.dt_s / p.release_s) if p.release_s > 0.0 else 0.0
+        if self._knee_gait is None:
+            self._knee_gait = cpg.knee_amplitude_rad
+        if not self.triggers_s:  # never braced: the gait runs untouched
+            return _NO_OFFSETS
+        keep = 1.0 - self.level
+        self._hip_set = self._hip_gait * keep
+        cpg.set_hip_amplitude_rad(self._hip_set)
+        cpg.set_knee_amplitude_rad(self._knee_gait * keep)
+        self._offsets[4:] = self.level * p.knee_flex_rad
         return self._offsets.copy()
 
 

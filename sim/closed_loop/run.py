@@ -2,7 +2,7 @@
 
 :func:`run_closed_loop` builds the world of the scenario's variant, the CPG and servos (the
 run's generator draws exactly as :func:`sim.scenarios.trot.run_trot` does), the feedback
-source of the mode, the controllers (speed hold plus attitude reflex, :mod:`.controllers`)
+source of the mode, the controllers (speed hold, attitude and push reflex, :mod:`.controllers`)
 and the disturbance schedule, runs :func:`.loop.run_loop` and scores the truth
 (:mod:`.metrics`). Same seed, same mode → identical result.
 """
@@ -28,6 +28,8 @@ from ..variant_spec import ModelVariant
 from ..world import SERVO_ACTUATORS, World
 from .controllers import (
     AttitudeReflex,
+    BraceParams,
+    BraceReflex,
     ControllerSum,
     ReflexParams,
     SpeedHold,
@@ -54,13 +56,18 @@ class ControlConfig:
     Attributes:
         speed: speed hold gains and limits.
         reflex: attitude reflex gains and limits.
+        brace: push reflex trigger and posture.
         reflex_on: whether the attitude reflex runs.
+        brace_on: whether the push reflex runs where the scenario asks for it
+            (:attr:`~.scenarios.ClosedLoopScenario.push_reflex`).
         speed_hold_on: whether the speed hold's feedback runs (off: feed-forward only).
     """
 
     speed: SpeedHoldParams = field(default_factory=SpeedHoldParams)
     reflex: ReflexParams = field(default_factory=ReflexParams)
+    brace: BraceParams = field(default_factory=BraceParams)
     reflex_on: bool = True
+    brace_on: bool = True
     speed_hold_on: bool = True
 
 
@@ -83,6 +90,7 @@ class ClosedLoopResult:
         wall_time_s: wall-clock time of the loop, s (not part of :meth:`document`).
         mujoco_warnings: non-zero MuJoCo warning counters.
         imu: the in-loop IMU's samples (``estimate`` feedback), else None.
+        brace_triggers_s: tick times at which the push reflex braced, s.
     """
 
     scenario: str
@@ -99,6 +107,7 @@ class ClosedLoopResult:
     wall_time_s: float
     mujoco_warnings: dict[str, int]
     imu: ImuSimResult | None = None
+    brace_triggers_s: tuple[float, ...] = ()
 
     def document(self) -> dict[str, Any]:
         """The run's JSON record: identification and scores (a function of the seed)."""
@@ -112,6 +121,7 @@ class ClosedLoopResult:
             "max_slope_deg": round(slope_deg(self.variant.terrain), 3),
             "pushes": [asdict(p) for p in self.pushes],
             **asdict(self.scores),
+            "brace_triggers_s": [round(t, 3) for t in self.brace_triggers_s],
             "mujoco_warnings": self.mujoco_warnings,
         }
 
@@ -199,6 +209,10 @@ def run_closed_loop(
     parts = [SpeedHold(speed_params, smap, spec.profile, servos.dt_s)]
     if control.reflex_on:
         parts.append(AttitudeReflex(control.reflex, servos.dt_s))
+    on = control.brace_on and spec.push_reflex
+    brace = BraceReflex(control.brace, servos.dt_s) if on else None
+    if brace is not None:  # after the speed hold: it scales the gait the hold commands
+        parts.append(brace)
     controller = ControllerSum(*parts)
     recorder = TruthRecorder(world, nstep)
     t0 = time.perf_counter()
@@ -222,6 +236,7 @@ def run_closed_loop(
         wall_time_s=wall,
         mujoco_warnings=world.warnings(),
         imu=imu_result() if imu_result is not None else None,
+        brace_triggers_s=tuple(brace.triggers_s) if brace is not None else (),
     )
 
 

@@ -3,8 +3,11 @@
 Each :class:`ClosedLoopScenario` is the robot (the ``velcro`` variant, the ``cheetah_run``
 default: IMU board on Velcro, hard feet, hobby-servo hip gears) on a terrain, a target speed
 profile for the speed hold, and the disturbances. Every run uses the speed hold and the
-attitude reflex; the feedback mode decides what they see (``open``: nothing, so only the
-feed-forward map acts).
+attitude reflex; ``push_run`` also the push reflex (:class:`~.controllers.BraceReflex`: a
+scenario's ``push_reflex``, off elsewhere because its trigger also fires on the rough trot of
+the 0.4 m/s uphill section of ``speed_steps``, where every brace costs speed: truth-fed speed
+RMSE 0.021 → 0.136 m/s on seeds 100-105). The feedback mode decides what they see
+(``open``: nothing, so only the feed-forward map acts).
 
 - ``speed_steps``: 0.2 → 0.4 → 0.3 m/s (at 0, 4.5 and 7.5 s, 11.5 s in all), a 6° uphill
   section from x = 0.3 m to 1.6 m (the first two targets climb it) and a 0.3 kg payload put
@@ -12,9 +15,13 @@ feed-forward map acts).
   map cannot know.
 - ``slope_run`` / ``slope_run_5deg``: flat, then a 10° (5°) uphill ramp from x = 0.3 m,
   at 0.3 m/s.
-- ``push_run``: flat ground at 0.3 m/s, two lateral pushes of 3.5 N ± 15 % for 0.15 s
-  (≈ 0.5 N·s, 0.48 m/s of lateral speed for 1.1 kg) 2 cm above the trunk's centre of mass,
-  about 2.5 s and 4.5 s; side, timing and strength drawn from the seed.
+- ``push_run``: flat ground at 0.3 m/s, two lateral pushes of 3.0 N ± 15 % for 0.15 s
+  (0.45 N·s, 0.41 m/s of lateral speed for 1.1 kg) 2 cm above the trunk's centre of mass,
+  about 2.5 s and 4.5 s; side, timing and strength drawn from the seed. The strength is the
+  one (in 0.25 N steps) at which the open-loop trot falls about half the time on the tuning
+  seeds 100-119 (2.5 / 2.75 / 3.0 / 3.25 / 3.5 N: 3 / 6 / 8 / 13 / 19 falls of 20), chosen
+  before the reflex was scored there: the earlier 3.5 N (≈ 0.48 m/s, about what tips even a
+  standing robot over its feet 6 cm to the side) toppled almost every run in every mode.
 - ``rough_run``: seeded rough ground (0.7 cm RMS, 6 cm correlation), 0.3 m/s.
 
 Seeds: the run's generator ``default_rng(seed)`` draws the start pose and CPG jitter exactly
@@ -65,6 +72,7 @@ class ClosedLoopScenario:
         scored_from_s: start of the scored window (after standing and the gait's ramp), s.
         base_variant: the robot (a :data:`sim.variant_spec.VARIANTS` name); the terrain
             replaces its ground.
+        push_reflex: whether the push reflex runs (see the module docstring).
     """
 
     name: str
@@ -76,6 +84,7 @@ class ClosedLoopScenario:
     payloads: tuple[PayloadDrop, ...] = field(default=())
     scored_from_s: float = 1.5
     base_variant: str = DEFAULT_VARIANT
+    push_reflex: bool = False
 
     def variant(self, seed: int, mount: str | None = None) -> ModelVariant:
         """The model of a run of ``seed`` (terrain drawn from ``default_rng([seed, 4])``)."""
@@ -103,7 +112,7 @@ def _slope(angle_deg: float) -> Callable[[np.random.Generator], Terrain]:
     return terrain
 
 
-PUSH_FORCE_N = 3.5  # Nominal lateral push, N (× 0.15 s ≈ 0.5 N·s: 0.48 m/s on 1.1 kg).
+PUSH_FORCE_N = 3.0  # Nominal lateral push, N (× 0.15 s = 0.45 N·s: 0.41 m/s on 1.1 kg).
 
 
 def _pushes(rng: np.random.Generator) -> tuple[Push, ...]:
@@ -150,10 +159,11 @@ CL_SCENARIOS: dict[str, ClosedLoopScenario] = {
         ),
         ClosedLoopScenario(
             "push_run",
-            "flat ground, 0.3 m/s, two lateral pushes (~0.5 N·s each)",
+            "flat ground, 0.3 m/s, two lateral pushes (~0.45 N·s each)",
             duration_s=6.5,
             profile=_CRUISE,
             pushes=_pushes,
+            push_reflex=True,
         ),
         ClosedLoopScenario(
             "rough_run",
