@@ -273,9 +273,10 @@ class BraceParams:
     """Trigger and posture of the push reflex (:class:`BraceReflex`).
 
     Defaults chosen on the tuning seeds 100-119 of ``push_run`` (truth and estimate fed);
-    the trigger leaves the gait alone on flat ground: no brace in 12 push-free 6.5 s trots
-    per feedback mode (seeds 100-111), with a delay of 57 ms (truth) / 64 ms (estimate)
-    from the start of a 3.5 N push.
+    the trigger leaves the flat-ground cruise alone: no brace in 12 push-free 6.5 s trots
+    per feedback mode (seeds 100-111), and it fires 57 ms (truth) / 64 ms (estimate) after
+    the start of a 3.5 N push. The rough trot of ``speed_steps``' 0.4 m/s uphill section
+    reaches it too (8-11° led deviations), which is why only ``push_run`` runs it.
 
     Attributes:
         trigger_rad: the led roll deviation that starts a brace, rad (the trot's own rocking
@@ -376,9 +377,9 @@ class BraceReflex:
         if obs.valid and math.isfinite(obs.roll_rad):
             self._observe(obs)
         if obs.t_s < self._until_s:
-            self.level = min(1.0, self.level + self.dt_s / p.rise_s) if p.rise_s > 0.0 else 1.0
+            self.level = min(1.0, self.level + _step(self.dt_s, p.rise_s))
         elif self.level > 0.0:
-            self.level = max(0.0, self.level - self.dt_s / p.release_s) if p.release_s > 0.0 else 0.0
+            self.level = max(0.0, self.level - _step(self.dt_s, p.release_s))
         if self._knee_gait is None:
             self._knee_gait = cpg.knee_amplitude_rad
         if not self.triggers_s:  # never braced: the gait runs untouched
@@ -404,6 +405,11 @@ class ControllerSum:
             if offsets is not _NO_OFFSETS:
                 out += offsets
         return out
+
+
+def _step(dt_s: float, ramp_s: float) -> float:
+    """Share of a ramp of ``ramp_s`` covered in ``dt_s`` (all of it for a zero ramp)."""
+    return dt_s / ramp_s if ramp_s > 0.0 else 1.0
 
 
 def _clip(x: float, cap: float) -> float:
