@@ -4,7 +4,9 @@ One Dask task per run (scenario, mode, seed; :func:`trotlab.experiments.sweep.en
 a local cluster or a scheduler), each returning the run's small JSON record
 (:meth:`sim.closed_loop.run.ClosedLoopResult.document`); the driver keeps only those. Per cell
 (scenario, mode): mean and 95 % CI (:func:`trotlab.experiments.sweep.stats.mean_ci`) of the
-speed tracking RMSE and the trunk tilt RMS, and the falls out of the seeds. Written to DIR
+speed tracking RMSE and the trunk tilt RMS, and the falls out of the seeds with their 95 %
+Wilson interval (:func:`falls_ci`); the comparisons give Fisher's exact test of the falls of
+each fed mode against open loop (:func:`falls_p_value`). Written to DIR
 (atomically): ``closed_loop.json`` (cells and every run), ``closed_loop.md`` (the table, the
 issue's comparisons) and PNG figures (the cells as bars with their CIs; the speed of seed
 ``min(seeds)`` of ``speed_steps`` against its target per mode, computed in the driver).
@@ -21,6 +23,7 @@ from typing import Any
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from scipy import stats
 
 from estimation.outputs import atomic_folder
 from estimation.serialization import dumps_json
@@ -30,7 +33,7 @@ from sim.closed_loop.scenarios import get_cl_scenario
 from sim.closed_loop.truth_feedback import trunk_speeds
 from trotlab.experiments.sweep.stats import MeanCI, mean_ci
 
-__all__ = ["Cell", "cells_of", "run_cells", "write_report"]
+__all__ = ["Cell", "cells_of", "falls_ci", "falls_p_value", "run_cells", "write_report"]
 
 
 def _one_run(scenario: str, mode: str, seed: int, duration_s: float | None) -> dict[str, Any]:
@@ -65,6 +68,20 @@ def run_cells(
     return sorted(out, key=lambda r: (order[(r["scenario"], r["feedback"])], r["seed"]))
 
 
+def falls_ci(falls: int, runs: int) -> tuple[float, float]:
+    """95 % Wilson interval of a fall rate ``falls / runs`` (NaNs without runs)."""
+    if runs == 0:
+        return math.nan, math.nan
+    ci = stats.binomtest(falls, runs).proportion_ci(0.95, method="wilson")
+    return float(ci.low), float(ci.high)
+
+
+def falls_p_value(a: Cell, b: Cell) -> float:
+    """Two-sided p-value of Fisher's exact test that two cells fall equally often."""
+    table = [[a.falls, a.runs - a.falls], [b.falls, b.runs - b.falls]]
+    return float(stats.fisher_exact(table).pvalue)
+
+
 @dataclass(frozen=True)
 class Cell:
     """One scenario × mode over the seeds."""
@@ -86,6 +103,7 @@ class Cell:
             "speed_tracking_rmse_mps": stats(self.speed_rmse_mps),
             "trunk_tilt_rms_deg": stats(self.tilt_rms_deg),
             "falls": self.falls,
+            "falls_ci": list(falls_ci(self.falls, self.runs)),
             "runs": self.runs,
         }
 
@@ -138,7 +156,8 @@ def _comparisons(cells: Sequence[Cell]) -> list[str]:
             parts.append(
                 f"open/truth speed RMSE {_ratio(o.speed_rmse_mps, t.speed_rmse_mps):.2f}×, "
                 f"tilt RMS truth vs open {_change_pct(t.tilt_rms_deg, o.tilt_rms_deg):+.0f} %, "
-                f"falls open {o.falls}/{o.runs}, truth {t.falls}/{t.runs}"
+                f"falls open {o.falls}/{o.runs}, truth {t.falls}/{t.runs} "
+                f"(Fisher p {falls_p_value(t, o):.2g})"
             )
         if e and t:
             parts.append(
@@ -148,39 +167,47 @@ def _comparisons(cells: Sequence[Cell]) -> list[str]:
         if e and o:
             parts.append(
                 f"open/estimate speed RMSE {_ratio(o.speed_rmse_mps, e.speed_rmse_mps):.2f}×, "
-                f"tilt RMS estimate vs open {_change_pct(e.tilt_rms_deg, o.tilt_rms_deg):+.0f} %"
+                f"tilt RMS estimate vs open {_change_pct(e.tilt_rms_deg, o.tilt_rms_deg):+.0f} %, "
+                f"falls estimate vs open Fisher p {falls_p_value(e, o):.2g}"
             )
         if parts:
             lines.append(f"- **{sc}**: " + "; ".join(parts) + ".")
     return lines
 
 
-def _markdown(cells: Sequence[Cell], seeds: Sequence[int]) -> str:
+def _falls(c: Cell) -> str:
+    low, high = falls_ci(c.falls, c.runs)
+    return f"{c.falls}/{c.runs} [{low:.2f}, {high:.2f}]" if c.runs else "—"
+
+
+def _markdown(cells: Sequence[Cell], seeds: Sequence[int], speed_figure: bool = True) -> str:
     lines = [
         f"# Closed loop: scenarios × feedback over seeds {min(seeds)}–{max(seeds)} "
         f"({len(seeds)} runs per cell)",
         "",
         "| scenario | feedback | speed tracking RMSE (m/s) mean [95 % CI] | "
-        "trunk tilt RMS (°) mean [95 % CI] | falls |",
+        "trunk tilt RMS (°) mean [95 % CI] | falls [95 % CI of the rate] |",
         "|---|---|---|---|---|",
     ]
     for c in cells:
         lines.append(
             f"| {c.scenario} | {c.feedback} | {_fmt(c.speed_rmse_mps, 3)} | "
-            f"{_fmt(c.tilt_rms_deg, 2)} | {c.falls}/{c.runs} |"
+            f"{_fmt(c.tilt_rms_deg, 2)} | {_falls(c)} |"
         )
     lines += ["", *_comparisons(cells), ""]
     lines += [
         "Speed and tilt are scored from the end of the gait's ramp-in (1.5 s) up to a fall; the "
         "speed is averaged over 1 s and compared with the target, leaving out 0.8 s after each "
         "target step (sim/closed_loop/metrics.py). Every run uses the speed hold and the "
-        "attitude reflex; `open` gives them no feedback (feed-forward speed map only).",
+        "attitude reflex, `push_run` also the push reflex (stand on four crouched legs, "
+        "sim/closed_loop/controllers.py); `open` gives them no feedback (feed-forward speed "
+        "map only).",
         "",
         "![cells](cells.png)",
         "",
-        "![speed_steps](speed_steps_seed.png)",
-        "",
     ]
+    if speed_figure:
+        lines += ["![speed_steps](speed_steps_seed.png)", ""]
     return "\n".join(lines)
 
 
@@ -272,7 +299,7 @@ def write_report(
     }
     with atomic_folder(out, overwrite=overwrite) as stage:
         (stage / "closed_loop.json").write_text(dumps_json(doc, indent=2))
-        (stage / "closed_loop.md").write_text(_markdown(cells, seeds))
+        (stage / "closed_loop.md").write_text(_markdown(cells, seeds, speed_figure))
         _cells_figure(cells, stage / "cells.png")
         if speed_figure:
             _speed_figure(modes, min(seeds), stage / "speed_steps_seed.png", duration_s)
