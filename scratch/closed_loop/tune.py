@@ -3,7 +3,14 @@
     python scratch/closed_loop/tune.py SCENARIO MODES SEEDS '{json overrides}'
 
 Overrides: {"speed": {SpeedHoldParams fields}, "reflex": {ReflexParams fields},
-"reflex_on": bool, "speed_hold_on": bool, "push_force": N, "duration_s": s}
+"brace": {BraceParams fields}, "reflex_on": bool, "speed_hold_on": bool, "brace_on": bool,
+"push_force": N, "duration_s": s}
+
+The push strength of push_run (wave 4): open-loop falls on seeds 100-119 at each strength,
+    for f in 2.5 2.75 3.0 3.25 3.5; do python scratch/closed_loop/tune.py push_run open 100-119 \
+        "{\"push_force\": $f}"; done
+gave 3 / 6 / 8 / 13 / 19 of 20 (3.0 N adopted); with the push reflex at 3.0 N truth 2/20,
+estimate 2/20 (``push_run truth,estimate 100-119``).
 Prints per-mode mean speed RMSE, tilt RMS, falls.
 """
 
@@ -23,7 +30,9 @@ cfg = replace(
     cfg,
     speed=replace(cfg.speed, **ov.get("speed", {})),
     reflex=replace(cfg.reflex, **ov.get("reflex", {})),
+    brace=replace(cfg.brace, **ov.get("brace", {})),
     reflex_on=ov.get("reflex_on", True),
+    brace_on=ov.get("brace_on", True),
     speed_hold_on=ov.get("speed_hold_on", True),
 )
 dur = ov.get("duration_s")
