@@ -32,10 +32,12 @@ controllers and their sum:
   swing flexion go to zero, so all four feet stand (a support ±6 cm wide instead of a
   line), and every knee flexes by ``knee_flex_rad`` (a lower trunk needs a larger roll to
   tip over its feet). After ``hold_s`` without a new trigger the gait comes back over
-  ``release_s``. On the tuning seeds (100-119, push_run) bracing asymmetrically was worse
-  than bracing evenly: flexing the low side (the side it rolls towards) by 0.5 rad took the
-  truth-fed falls from 4 to 15 of 20, extending the high side's as well to 20; the even
-  crouch (0.3 rad) halved the falls of the stand alone (truth-fed 6 -> 2, 3.5 N pushes).
+  ``release_s``. Measured on the tuning seeds 100-119 of push_run, truth-fed: the four
+  feet down do most of the work (keeping the gait's hip swing in the brace: 14 falls of 20
+  against 2 at 3.0 N); bracing asymmetrically was worse than evenly (3.5 N: flexing the low
+  side, the side it rolls towards, by 0.5 rad instead of all knees by 0.3 took the falls
+  from 4 to 15 of 20, extending the high side's as well to 20); the even crouch cut the
+  falls of the stand alone from 6 to 2 (3.5 N, an earlier trigger without the baseline).
 - :class:`ControllerSum`: several controllers at once (speed hold plus reflexes).
 """
 
