@@ -17,7 +17,8 @@ Cheetah's linear KF ramps its contact trust over the start and end of stance
 While the gait amplitude is below ``stand_amp`` (standing before the gait starts, legs at
 home) every foot stands: ``w = 1``. A touch sensor, when present, multiplies the trust (a foot
 that does not touch is not used); it cannot tell a scuffing foot from a standing one, which
-the filter's consistency check does (:mod:`estimation.legged.filter`).
+the filter's consistency checks do (:mod:`estimation.legged.filter`: the per-sample χ² gate and
+the stance-drift test, which finds a foot that slides within a trusted window).
 """
 
 from __future__ import annotations

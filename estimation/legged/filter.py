@@ -55,7 +55,21 @@ Leg measurement (each leg with trust ``w ≥ w_min`` at this and the previous st
     Noise (world frame) ``R = (R_wb J diag(c_h, c_k) Jᵀ R_wbᵀ + diag(σ_s², σ_s², σ_s,z²)) / w``,
     ``J`` the 3×2 foot Jacobian (hip, knee with the pantograph), ``c_j = σ_q̇,j² + 2σ_q²/Δτ²``.
     A leg whose ``NIS = yᵀS⁻¹y`` (3 dof) exceeds ``gate_nis`` is rejected for that step: the
-    consistency check against a scuffing or slipping foot, or one not where its phase says.
+    consistency check against a fast scuffing or slipping foot.
+
+Stance-drift test (``drift_gate`` > 0; before the leg updates)
+    With commanded angles the per-sample gate cannot see a slide the size of the angle error
+    (``cheetah_slip``: 0.10–0.13 m/s, NIS ≈ 1 against 0.4 for still feet). But the angle
+    error moves a standing foot's computed position by a bounded amount that repeats every
+    stride, while a slide adds up. So each standing leg's innovation is integrated over its
+    stance in the trunk frame, ``D_k = Σ R_wbᵀ y Δτ`` (the foot's displacement against the
+    inertially predicted trunk), and compared in the trunk's x and y with a baseline learnt
+    per leg and stance sample over past strides (mean ``B_k``, variance ``V_k``, memory
+    ``drift_memory_strides``): ``Σ (D_k − B_k)² / (V_k + σ_f²/w) ≤ drift_gate``. A leg that
+    fails is not used on this sample (nor its flat-ground differences); when every tested
+    leg fails, the inertial prediction is the suspect and the most consistent leg is kept.
+    The first ``N_DRIFT`` (8) samples of a stance are tested. The statistic is an output
+    (``drift_stat``).
 
 Flat-ground measurement (``flat_ground_m`` > 0; each pair of usable legs)
     ``e_zᵀ(u_a − u_b) = 0`` with noise ``σ_f² / min(w_a, w_b)``:

@@ -48,6 +48,7 @@ from .layout import (
     FLAG_SKIPPED,
     LEG_ROW,
     N_BUF,
+    N_DRIFT,
     N_ERR,
     N_GAIT,
     N_LEGS,
@@ -55,6 +56,7 @@ from .layout import (
     O_BG,
     O_DA,
     O_DG,
+    O_DRIFT,
     O_FLAGS,
     O_LEN,
     O_NIS,
@@ -74,6 +76,11 @@ from .layout import (
     S_BG,
     S_DA,
     S_DG,
+    S_DR_B,
+    S_DR_D,
+    S_DR_K,
+    S_DR_N,
+    S_DR_V,
     S_FPREV,
     S_GB,
     S_GLAST,
@@ -126,6 +133,10 @@ _P_FLAT = PARAM_INDEX["flat_ground_m"]
 _P_FLATS = PARAM_INDEX["flat_ground_standing_m"]
 _P_WMIN = PARAM_INDEX["trust_min"]
 _P_GATE = PARAM_INDEX["gate_nis"]
+_P_DRGATE = PARAM_INDEX["drift_gate"]
+_P_DRFLOOR = PARAM_INDEX["drift_floor_m"]
+_P_DRMEM = PARAM_INDEX["drift_memory_strides"]
+_P_DRWHOLE = PARAM_INDEX["drift_whole_stance"]
 _P_DG0 = PARAM_INDEX["gyro_fixed_delay_s"]
 _P_DA0 = PARAM_INDEX["accel_fixed_delay_s"]
 _P_DFIX = PARAM_INDEX["delay_fixed_sigma_s"]
@@ -141,6 +152,7 @@ _P_DTMAX = PARAM_INDEX["dt_max_s"]
 G_RIMU = 0
 G_QSB = 3
 G_LEN = 7
+_DRIFT_OUTLIER_WEIGHT = 0.1  # share of the baseline's learning rate for a failing sample
 _LP_RADIUS = N_LEG_PARAMS - 3  # foot sphere radius in a packed leg
 _LP_C1 = N_LEG_PARAMS - 2  # pantograph q_ankle = c1 q_knee + c0
 _LP_C0 = N_LEG_PARAMS - 1
@@ -798,6 +810,161 @@ def _tilt_update(
 
 
 @numba.njit(cache=True, inline="always")
+def _drift_reset(s: NDArray[np.float64], leg: int) -> None:
+    """A leg that is not standing (or restarts): its stance-drift test starts afresh."""
+    s[S_DR_K + leg] = 0.0
+    for i in range(3):
+        s[S_DR_D + 3 * leg + i] = 0.0
+
+
+@numba.njit(cache=True, inline="always")
+def _drift_test(
+    s: NDArray[np.float64],
+    prm: NDArray[np.float64],
+    leg: int,
+    y: NDArray[np.float64],
+    Rwb: NDArray[np.float64],
+    dt: float,
+    w: float,
+    dr: NDArray[np.float64],
+) -> float:
+    """Stance-drift statistic of one leg's innovation ``y`` (world, m/s), NaN when the leg is
+    beyond the tested stance samples; the candidate displacement goes to ``dr[4 + 3 leg:]``
+    (:func:`_drift_decide` keeps it or not).
+
+    The innovation integrated over the stance, in the trunk frame, is the foot's
+    displacement relative to the inertially predicted trunk: ``D_k = D + R_wbᵀ y Δτ``. A
+    commanded-angle error moves a standing foot's computed position by a bounded amount that
+    repeats every stride; a slip (or a foot trusted before it stands) adds up. ``D_k`` is
+    compared with the baseline ``B`` of past strides at the same stance sample ``k``:
+    ``Σ_{i=x,y} (D_k − B)_i² / (V_i + σ_f²/w) ≤ gate``, ``V`` the baseline's variance. A sample that
+    passes is added to ``D``; one that fails is not, unless ``drift_whole_stance`` (then a
+    foot is judged on its whole stance); without it the next sample is judged from the last
+    accepted one, so a foot that moves only at touchdown is used once it stands. ``B`` and
+    ``V`` learn from every sample, the deviation clipped at 3σ, with weight
+    ``max(1/(n+1), 1/m)``, a tenth of it for a sample that fails (a slide lasting a few
+    strides is not learnt as the pattern; a lasting change of the gait still is); ``w`` is
+    the trust (the floor widens with it as the leg noise does).
+    Beyond ``N_DRIFT`` stance samples the leg is not tested (standing at home).
+    """
+    k = int(s[S_DR_K + leg])
+    s[S_DR_K + leg] = k + 1.0
+    d = S_DR_D + 3 * leg
+    if k >= N_DRIFT:
+        return math.nan
+    dk0 = s[d]
+    dk1 = s[d + 1]
+    dk2 = s[d + 2]
+    dk0 += dt * (Rwb[0, 0] * y[0] + Rwb[1, 0] * y[1] + Rwb[2, 0] * y[2])
+    dk1 += dt * (Rwb[0, 1] * y[0] + Rwb[1, 1] * y[1] + Rwb[2, 1] * y[2])
+    dk2 += dt * (Rwb[0, 2] * y[0] + Rwb[1, 2] * y[1] + Rwb[2, 2] * y[2])
+    cell = leg * N_DRIFT + k
+    b = S_DR_B + 3 * cell
+    v = S_DR_V + 3 * cell
+    floor2 = prm[_P_DRFLOOR] ** 2 / w
+    e0 = dk0 - s[b]
+    e1 = dk1 - s[b + 1]
+    e2 = dk2 - s[b + 2]
+    s0 = s[v] + floor2
+    s1 = s[v + 1] + floor2
+    s2 = s[v + 2] + floor2
+    stat = e0 * e0 / s0 + e1 * e1 / s1
+    mem = prm[_P_DRMEM]
+    if mem > 0.0:
+        n = s[S_DR_N + cell]
+        a = max(1.0 / (n + 1.0), 1.0 / mem)
+        if not (stat <= prm[_P_DRGATE]):
+            a *= _DRIFT_OUTLIER_WEIGHT
+        s[S_DR_N + cell] = n + 1.0
+        lim0 = 3.0 * math.sqrt(s0)
+        lim1 = 3.0 * math.sqrt(s1)
+        lim2 = 3.0 * math.sqrt(s2)
+        c0 = min(max(e0, -lim0), lim0)
+        c1 = min(max(e1, -lim1), lim1)
+        c2 = min(max(e2, -lim2), lim2)
+        s[b] += a * c0
+        s[b + 1] += a * c1
+        s[b + 2] += a * c2
+        s[v] += a * ((1.0 - a) * c0 * c0 - s[v])
+        s[v + 1] += a * ((1.0 - a) * c1 * c1 - s[v + 1])
+        s[v + 2] += a * ((1.0 - a) * c2 * c2 - s[v + 2])
+    dr[4 + 3 * leg] = dk0
+    dr[5 + 3 * leg] = dk1
+    dr[6 + 3 * leg] = dk2
+    return stat
+
+
+@numba.njit(cache=True, inline="always")
+def _drift_decide(
+    s: NDArray[np.float64], prm: NDArray[np.float64], dr: NDArray[np.float64]
+) -> None:
+    """Which legs pass the stance-drift test (``dr[16 + leg]`` = 1), from the statistics
+    ``dr[0:4]``, and the displacements kept. The test asks which foot disagrees with the
+    others and the inertial prediction: when every tested leg fails, the prediction itself is
+    the suspect, so the most consistent leg (smallest statistic) is kept."""
+    gate = prm[_P_DRGATE]
+    best = -1
+    best_stat = math.inf
+    any_pass = False
+    any_test = False
+    for leg in range(N_LEGS):
+        st = dr[leg]
+        if dr[16 + leg] == 0.0:  # not standing on this sample
+            continue
+        if not math.isfinite(st) or st <= gate:
+            any_pass = True
+        else:
+            dr[16 + leg] = 0.0
+        if math.isfinite(st):
+            any_test = True
+            if st < best_stat:
+                best_stat = st
+                best = leg
+    if any_test and not any_pass:
+        dr[16 + best] = 1.0
+    whole = prm[_P_DRWHOLE] > 0.0
+    for leg in range(N_LEGS):
+        if math.isfinite(dr[leg]) and (dr[16 + leg] == 1.0 or whole):
+            for i in range(3):
+                s[S_DR_D + 3 * leg + i] = dr[4 + 3 * leg + i]
+
+
+@numba.njit(cache=True, inline="always")
+def _leg_innovation(
+    s: NDArray[np.float64],
+    legs: NDArray[np.float64],
+    leg: int,
+    u: NDArray[np.float64],
+    Wf: NDArray[np.float64],
+    roll: float,
+    inv_dt: float,
+    dt: float,
+    mx: float,
+    my: float,
+    mz: float,
+    vbar: NDArray[np.float64],
+    y: NDArray[np.float64],
+) -> None:
+    """A standing leg's kinematic velocity ``v̄`` and its innovation ``y = v̄ − (v̂ − ½ āΔτ)``."""
+    for i in range(3):
+        vbar[i] = -(u[leg, i] - s[S_PREV_U + 3 * leg + i]) * inv_dt
+    if roll > 0.0:
+        # The sphere rolls by Δφ (world): its centre moves r·(Δφ_y, −Δφ_x, 0).
+        W = Wf[leg]
+        a = S_PREV_F + 9 * leg
+        m21 = W[2, 0] * s[a + 3] + W[2, 1] * s[a + 4] + W[2, 2] * s[a + 5]
+        m12 = W[1, 0] * s[a + 6] + W[1, 1] * s[a + 7] + W[1, 2] * s[a + 8]
+        m02 = W[0, 0] * s[a + 6] + W[0, 1] * s[a + 7] + W[0, 2] * s[a + 8]
+        m20 = W[2, 0] * s[a] + W[2, 1] * s[a + 1] + W[2, 2] * s[a + 2]
+        rr = roll * legs[leg, _LP_RADIUS] * inv_dt
+        vbar[0] += rr * 0.5 * (m02 - m20)
+        vbar[1] -= rr * 0.5 * (m21 - m12)
+    y[0] = vbar[0] - s[S_V] + 0.5 * dt * mx
+    y[1] = vbar[1] - s[S_V + 1] + 0.5 * dt * my
+    y[2] = vbar[2] - s[S_V + 2] + 0.5 * dt * mz
+
+
+@numba.njit(cache=True, inline="always")
 def _fuse_legs(
     s: NDArray[np.float64],
     P: NDArray[np.float64],
@@ -822,8 +989,11 @@ def _fuse_legs(
     PHt: NDArray[np.float64],
     out: NDArray[np.float64],
     est_mu: bool,
+    dr: NDArray[np.float64],
 ) -> tuple[int, int]:
-    """Velocity updates of the standing legs; returns the (used, rejected) leg masks."""
+    """Velocity updates of the standing legs, after the stance-drift test (when on; ``dr``
+    (44,) its work space: statistics, displacements, verdicts, innovations, v̄); returns the
+    (used, rejected) leg masks."""
     used = 0
     rejected = 0
     cq = 2.0 * prm[_P_SQ] ** 2 / (dt * dt)
@@ -833,25 +1003,36 @@ def _fuse_legs(
     slipz2 = prm[_P_SLIPZ] ** 2
     roll = prm[_P_ROLL]
     inv_dt = 1.0 / dt
+    drift_on = prm[_P_DRGATE] > 0.0
+    if drift_on:
+        # The stance-drift test first, on every standing leg (the innovations do not depend
+        # on the order of the updates: those go to dx, not the nominal state).
+        for leg in range(N_LEGS):
+            dr[leg] = math.nan
+            dr[16 + leg] = 0.0
+            if not (ok[leg] and s[S_PREV_OK + leg] == 1.0):
+                _drift_reset(s, leg)
+                continue
+            _leg_innovation(s, legs, leg, u, Wf, roll, inv_dt, dt, mx, my, mz, vbar, y)
+            for i in range(3):
+                dr[20 + 3 * leg + i] = y[i]
+                dr[32 + 3 * leg + i] = vbar[i]
+            dr[leg] = _drift_test(s, prm, leg, y, Rwb, dt, trust[leg], dr)
+            dr[16 + leg] = 1.0
+            out[O_DRIFT + leg] = dr[leg]
+        _drift_decide(s, prm, dr)
     for leg in range(N_LEGS):
         if not (ok[leg] and s[S_PREV_OK + leg] == 1.0):
             continue
-        for i in range(3):
-            vbar[i] = -(u[leg, i] - s[S_PREV_U + 3 * leg + i]) * inv_dt
-        if roll > 0.0:
-            # The sphere rolls by Δφ (world): its centre moves r·(Δφ_y, −Δφ_x, 0).
-            W = Wf[leg]
-            a = S_PREV_F + 9 * leg
-            m21 = W[2, 0] * s[a + 3] + W[2, 1] * s[a + 4] + W[2, 2] * s[a + 5]
-            m12 = W[1, 0] * s[a + 6] + W[1, 1] * s[a + 7] + W[1, 2] * s[a + 8]
-            m02 = W[0, 0] * s[a + 6] + W[0, 1] * s[a + 7] + W[0, 2] * s[a + 8]
-            m20 = W[2, 0] * s[a] + W[2, 1] * s[a + 1] + W[2, 2] * s[a + 2]
-            rr = roll * legs[leg, _LP_RADIUS] * inv_dt
-            vbar[0] += rr * 0.5 * (m02 - m20)
-            vbar[1] -= rr * 0.5 * (m21 - m12)
-        y[0] = vbar[0] - s[S_V] + 0.5 * dt * mx
-        y[1] = vbar[1] - s[S_V + 1] + 0.5 * dt * my
-        y[2] = vbar[2] - s[S_V + 2] + 0.5 * dt * mz
+        if drift_on:
+            if dr[16 + leg] == 0.0:
+                rejected |= 1 << leg
+                continue
+            for i in range(3):
+                y[i] = dr[20 + 3 * leg + i]
+                vbar[i] = dr[32 + 3 * leg + i]
+        else:
+            _leg_innovation(s, legs, leg, u, Wf, roll, inv_dt, dt, mx, my, mz, vbar, y)
         # Mounting block: −([u_k]× R_k − [u_{k−1}]× R_{k−1}) / Δt, sensor x and y columns.
         ux = u[leg, 0]
         uy = u[leg, 1]
@@ -1138,7 +1319,8 @@ def _step(
     legs and the flat ground, write ``out``.
 
     Work space: ``M`` (5, 3, 3) = R_ws, R_sb, R_wb, leg noise R, FK Jacobian; ``V``
-    (N_ERR + 23,) = δx, v̄, y, h, ω_mid, ω, F's sample-age columns (6), world specific force;
+    (N_ERR + 70,) = δx, v̄, y, h, ω_mid, ω, F's sample-age columns (6), world specific force,
+    the stance-drift test's work space (44);
     ``jl`` (8,), ``wl`` (4,) the legs at the step's time; ``pb``, ``u`` (4, 3); ``Jc``
     (4, 3, 2); ``Rfb``, ``Wf`` (4, 3, 3); ``fk_work`` (3, 3, 3); ``PHt`` (N_ERR, 3); ``Hm``
     (3, 2); ``ph`` (N_ERR,).
@@ -1163,6 +1345,7 @@ def _step(
     rejected = 0
     for leg in range(N_LEGS):
         out[O_NIS + leg] = math.nan
+        out[O_DRIFT + leg] = math.nan
     if not (math.isfinite(dt) and dt > 0.0):
         _write_out(s, P, geo, out, Rws, Rsb, Rwb, FLAG_SKIPPED, 0, 0, False)
         return
@@ -1257,7 +1440,7 @@ def _step(
                     s[S_MU_FROZEN] = 0.0
                 used, rejected = _fuse_legs(
                     s, P, prm, legs, wl, dtau, mx, my, mz, Rws, Rwb, Jc, u, Wf, ok, dx, vbar, y,
-                    Rm, Hm, PHt, out, est_mu,
+                    Rm, Hm, PHt, out, est_mu, V[n + 26 : n + 70],
                 )  # fmt: skip
                 if prm[_P_FLAT] > 0.0 and _fuse_flat_ground(
                     P, prm, wl, Rws, u, ok, dx, h, ph, est_mu, rejected
@@ -1363,7 +1546,7 @@ def run_kernel(
     """Run :func:`_step` over the N rows of ``gyro``/``acc``/``dt``/``joints``/``trust``,
     writing ``out`` (N, O_LEN), continuing from the state ``s`` (S_LEN,) and ``P``."""
     M = np.empty((5, 3, 3))
-    V = np.empty(N_ERR + 26)
+    V = np.empty(N_ERR + 70)
     jl = np.empty(2 * N_LEGS)
     wl = np.empty(N_LEGS)
     pb = np.empty((N_LEGS, 3))
@@ -1396,14 +1579,15 @@ _PINNED_PARAMS = (
     "vel_init_mps", "mounting_init_rad", "mounting_min_legs", "joint_noise_rad",
     "hip_rate_noise_rad_s", "knee_rate_noise_rad_s", "foot_slip_mps", "foot_slip_z_mps",
     "foot_rolling", "flat_ground_m", "flat_ground_standing_m", "trust_min", "gate_nis",
+    "drift_gate", "drift_floor_m", "drift_memory_strides", "drift_whole_stance",
     "gyro_fixed_delay_s", "accel_fixed_delay_s", "delay_fixed_sigma_s", "delay_phase_sigma",
     "delay_rw_s_sqrt_s", "delay_max_periods", "gyro_range_rad_s", "acc_range_mps2",
     "acc_missing_sigma_mps2", "dt_max_s",
 )  # fmt: skip
-_PINNED_LAYOUT = (16, 14, 4, 4, 13, 0, 3, 6, 9, 12, 13, 14, 175, 61, 51)
+_PINNED_LAYOUT = (16, 14, 4, 4, 13, 8, 0, 3, 6, 9, 12, 13, 14, 419, 65, 51)
 _LAYOUT = (
-    N_ERR, N_GAIT, N_LEGS, N_BUF, LEG_ROW, 0, 3, E_BG, E_BA, E_DG, E_DA, E_MU, S_LEN, O_LEN,
-    N_LEG_PARAMS,
+    N_ERR, N_GAIT, N_LEGS, N_BUF, LEG_ROW, N_DRIFT, 0, 3, E_BG, E_BA, E_DG, E_DA, E_MU, S_LEN,
+    O_LEN, N_LEG_PARAMS,
 )  # fmt: skip
 if tuple(PARAM_INDEX) != _PINNED_PARAMS or _LAYOUT != _PINNED_LAYOUT:  # pragma: no cover
     raise ImportError(

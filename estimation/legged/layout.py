@@ -11,6 +11,7 @@ from __future__ import annotations
 N_LEGS = 4  # The filter is written for four legs.
 N_BUF = 4  # Samples kept for interpolation: three sample periods of history.
 LEG_ROW = 1 + 2 * N_LEGS + N_LEGS  # One buffered leg sample: stamp, 8 joint angles, 4 trusts.
+N_DRIFT = 8  # Stance samples the drift test covers (its baseline has one bin per sample).
 
 # Error state δx (N_ERR): the mounting comes last, so that while it is frozen the first
 # N_GAIT states are the whole active filter.
@@ -61,7 +62,17 @@ S_PREV_OK = S_LB + N_BUF * LEG_ROW  # per leg: 1 if u at the last step is valid 
 S_PREV_U = S_PREV_OK + N_LEGS  # per leg: u = R_wb (p_foot − r_imu) at the last step (4 × 3)
 S_PREV_R = S_PREV_U + 3 * N_LEGS  # R_ws at the last step, row major (9)
 S_PREV_F = S_PREV_R + 9  # per leg: foot orientation in the world at the last step (4 × 9)
-S_LEN = S_PREV_F + 9 * N_LEGS
+# Stance-drift test (kernel ``_drift_test``): per leg the stance sample index k, the
+# displacement D accumulated over the stance (trunk frame) and the latch (rejected for the rest
+# of the stance); per leg and stance sample the baseline of D over past strides, its per-axis
+# variance and the count of strides it has seen.
+S_DR_K = S_PREV_F + 9 * N_LEGS  # per leg: stance sample index (4)
+S_DR_D = S_DR_K + N_LEGS  # per leg: displacement over the stance, trunk frame (4 × 3), m
+S_DR_LATCH = S_DR_D + 3 * N_LEGS  # per leg: 1 = rejected until the stance ends (4)
+S_DR_B = S_DR_LATCH + N_LEGS  # baseline of D: leg × stance sample × 3, m
+S_DR_V = S_DR_B + 3 * N_LEGS * N_DRIFT  # variance about the baseline: leg × sample × 3, m²
+S_DR_N = S_DR_V + 3 * N_LEGS * N_DRIFT  # strides seen: leg × sample
+S_LEN = S_DR_N + N_LEGS * N_DRIFT
 
 # Output row.
 O_Q = 0  # q_ws (4)
@@ -80,4 +91,5 @@ O_NIS = O_PV + 9  # per-leg NIS (4), NaN when the leg was not tried
 O_USED = O_NIS + N_LEGS  # bit mask of legs fused
 O_REJ = O_USED + 1  # bit mask of legs rejected by the gate
 O_FLAGS = O_REJ + 1
-O_LEN = O_FLAGS + 1
+O_DRIFT = O_FLAGS + 1  # per-leg stance-drift statistic (4), NaN when not tested
+O_LEN = O_DRIFT + N_LEGS

@@ -119,6 +119,29 @@ class LeggedEkfParams:
     """Legs with a smaller trust are not used."""
     gate_nis: float = 16.27
     """χ² gate on the per-leg 3-dof NIS (16.27 = 99.9 %); 0 disables the consistency check."""
+    drift_gate: float = 9.0
+    """χ² gate (2 dof, the trunk's x and y) of the stance-drift test
+    (:mod:`estimation.legged.filter`): a leg whose displacement over its stance so far, less
+    the baseline of past strides at that stance sample, exceeds it is not used on this
+    sample; 0 disables the test. Chosen on the training seeds 0–3 (``cheetah_slip`` and 30 s
+    ``cheetah_run``s, ``scratch/legged_slip.py``, ``scratch/legged_tune.py``): 9 rejects
+    14–24 % of the sliding feet's samples on the slip patch (the χ² gate alone: 0 %) and
+    3–4 % of the still feet's; on the runs forward RMSE 0.039 → 0.037 m/s, distance error
+    2.8 → 1.8 %, body pitch 0.63 → 0.66°, velocity NEES in band 81 → 80 %. A gate of 6
+    rejected more of the slide but raised the pitch to 0.69–0.71°."""
+    drift_floor_m: float = 0.0015
+    """σ floor of the stance-drift test (m), added to the baseline's learnt variance (divided
+    by the trust, as the leg noise). With 1 / 2 mm the still feet's statistic had a median of
+    0.9 / 0.6 and a 90th percentile of 5.7 / 3.4–4.1, the sliding feet's median 2.9–6.7 /
+    2.0–4.9 (2 dof, test never rejecting; training seeds 0–1 of ``cheetah_slip``,
+    ``scratch/legged_drift_probe.py``); 1.5 mm was chosen with the gate."""
+    drift_memory_strides: float = 20.0
+    """Memory of the stance-drift baseline, strides (its running mean weighs the last ones
+    by 1/this); 0 = no baseline (the displacement itself is tested against the floor)."""
+    drift_whole_stance: float = 0.0
+    """1 = a sample the stance-drift test rejects still adds to the stance's displacement
+    (the foot is judged on its whole stance: a slide keeps it rejected); 0 = only accepted
+    samples add (a foot that moved at touchdown is used once it stands)."""
     gyro_fixed_delay_s: float = 0.001 + lowpass_group_delay_s(256.0)
     """Known part of the gyro samples' age (s): the driver's latency (1 ms) plus the DLPF's
     group delay (256 Hz). The unknown part — where the chip's own clock put the sample within

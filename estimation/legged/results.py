@@ -15,6 +15,7 @@ from .layout import (
     O_BG,
     O_DA,
     O_DG,
+    O_DRIFT,
     O_FLAGS,
     O_NIS,
     O_P,
@@ -122,6 +123,11 @@ class LeggedEstimate:
         return self._o[O_NIS : O_NIS + N_LEGS]
 
     @property
+    def drift_stat(self) -> FloatArray:
+        """(4,) per-leg stance-drift statistic, NaN where not tested."""
+        return self._o[O_DRIFT : O_DRIFT + N_LEGS]
+
+    @property
     def legs_used(self) -> int:
         """Bit mask of the legs fused (bit i = leg i of the description)."""
         return int(self._o[O_USED])
@@ -171,6 +177,8 @@ class LeggedResults:
     """(N, 3, 3) IMU-site velocity covariance, world frame."""
     nis: FloatArray
     """(N, 4) per-leg NIS, NaN where not tried."""
+    drift_stat: FloatArray
+    """(N, 4) per-leg stance-drift statistic, NaN where not tested."""
     legs_used: NDArray[np.int64]
     """(N,) bit masks of the legs fused."""
     legs_rejected: NDArray[np.int64]
@@ -197,6 +205,7 @@ class LeggedResults:
             cov_diag=out[:, O_PD : O_PD + N_ERR],
             cov_v=out[:, O_PV : O_PV + 9].reshape(-1, 3, 3),
             nis=out[:, O_NIS : O_NIS + N_LEGS],
+            drift_stat=out[:, O_DRIFT : O_DRIFT + N_LEGS],
             legs_used=out[:, O_USED].astype(np.int64),
             legs_rejected=out[:, O_REJ].astype(np.int64),
             flags=out[:, O_FLAGS].astype(np.int64),
