@@ -60,13 +60,16 @@ def foot_speeds(run: Run, t_s: np.ndarray) -> np.ndarray:
     return np.linalg.norm(v[..., :2], axis=2)
 
 
-def measure(seed: int, duration_s: float) -> dict:
+def measure(seed: int, duration_s: float, overrides: dict[str, float] | None = None) -> dict:
     run, summary = simulate_slip(seed, duration_s)
     t0, t1 = summary["patch_start_s"], summary["patch_end_s"]
     prof = DeflectionProfile.load(str(PROFILE_PATH))
     inp = prepare(run, profile=prof)
     out: dict = {"seed": seed, "patch_s": [t0, t1]}
-    for name, params in (("gate", LeggedEkfParams()), ("no_gate", LeggedEkfParams(gate_nis=0))):
+    cases = [("gate", LeggedEkfParams()), ("no_gate", LeggedEkfParams(gate_nis=0))]
+    if overrides:
+        cases = [("default", LeggedEkfParams()), ("candidate", LeggedEkfParams(**overrides))]
+    for name, params in cases:
         res = LeggedEkf(params).run(inp.gyro, inp.accel, inp.dt, inp.joints, inp.trust, t_s=inp.t_s)
         t = np.where(np.isfinite(res.t_s), res.t_s, inp.t_s)
         own = dataclasses.replace(inp, t_true_s=t)
@@ -113,9 +116,13 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seeds", type=int, nargs="+", default=[4, 5, 6, 7])
     ap.add_argument("--duration", type=float, default=12.0)
+    ap.add_argument(
+        "--set", nargs="*", default=[], help="candidate parameters, name=value (LeggedEkfParams)"
+    )
     args = ap.parse_args()
+    overrides = {k: float(v) for k, v in (kv.split("=") for kv in args.set)}
     for seed in args.seeds:
-        print(json.dumps(measure(seed, args.duration)), flush=True)
+        print(json.dumps(measure(seed, args.duration, overrides)), flush=True)
 
 
 if __name__ == "__main__":
