@@ -13,6 +13,8 @@ The robot is ``TROTLAB_LEGGED_VARIANT`` (default rigid, :mod:`scratch.legged_dat
 Velcro-mounted one (the ``cheetah_run`` default; same training seeds, the rigid-fitted
 profile: a profile fitted on the Velcro training seeds did not help, forward 0.077 vs 0.074
 m/s held out). Both measured 2026-12-18 with the defaults of that afternoon.
+``legged_table_results_drift.json``: the rigid robot at 50 Hz with the stance-drift test on
+(``drift_gate`` 9, the default since the evening of 2026-12-18; ``--rates 50``).
 """
 
 from __future__ import annotations
