@@ -16,7 +16,7 @@ from estimation.legged.params import LeggedEkfParams
 
 from .fit_deflection import OUT as PROFILE_PATH
 from .legged_eval import prepare
-from .legged_slip import _SLIDE_MPS, foot_speeds, simulate_slip
+from .legged_slip import _SLIDE_MPS, foot_speeds, parse_overrides, simulate_slip
 
 
 def stance_index(stat: np.ndarray) -> np.ndarray:
@@ -35,7 +35,7 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
     ap.add_argument("--set", nargs="*", default=[])
     args = ap.parse_args()
-    over = {k: float(v) for k, v in (kv.split("=") for kv in args.set)}
+    over = parse_overrides(args.set)
     prof = DeflectionProfile.load(str(PROFILE_PATH))
     for seed in args.seeds:
         run, summary = simulate_slip(seed, 12.0)

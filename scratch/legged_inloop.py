@@ -16,6 +16,8 @@ import sim.closed_loop.sensing as sensing
 from estimation.conventions import quat_to_mat
 from sim.closed_loop.run import run_closed_loop
 
+from .legged_slip import parse_overrides
+
 _BASE = sensing.unknown_terrain_params
 
 
@@ -43,7 +45,7 @@ def main() -> None:
     ap.add_argument("--set", nargs="*", default=[])
     ap.add_argument("--scenario", default="speed_steps")
     args = ap.parse_args()
-    over = {k: float(v) for k, v in (kv.split("=") for kv in args.set)}
+    over = parse_overrides(args.set)
     sensing.unknown_terrain_params = lambda: _BASE().replace(**over)
     for seed in args.seeds:
         res = run_closed_loop(args.scenario, "estimate", seed)

@@ -43,18 +43,28 @@ def simulate_slip(seed: int, duration_s: float) -> tuple[Run, dict]:
     return Run(seed, duration_s, res.truth, log, res.world, res), res.summary
 
 
-def foot_speeds(run: Run, t_s: np.ndarray) -> np.ndarray:
-    """(N, 4) true horizontal foot-centre speeds at ``t_s`` (kinematics on true angles)."""
+def true_feet_w(truth, t_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """True foot centres in the world (N, 4, 3) and trunk rotations (N, 3, 3) at ``t_s``
+    (the leg kinematics on the true joint angles and trunk pose)."""
     desc = load_robot_description()
     kin = LegKinematics(desc)
-    tr = run.truth
-    names = list(tr.joint_names)
+    names = list(truth.joint_names)
     cols = [names.index(n) for n in desc.servo_order]
-    q = np.stack([np.interp(t_s, tr.t_s, tr.joint_pos_rad[:, j]) for j in cols], 1)
-    idx = np.clip(np.searchsorted(tr.t_s, t_s), 0, len(tr.t_s) - 1)
-    R = quat_to_mat(tr.q_wb[idx])
-    p = np.stack([np.interp(t_s, tr.t_s, tr.p_wb_m[:, i]) for i in range(3)], 1)
-    pw = np.einsum("nij,nlj->nli", R, kin.foot_positions_b(q[:, :4], q[:, 4:])) + p[:, None]
+    q = np.stack([np.interp(t_s, truth.t_s, truth.joint_pos_rad[:, j]) for j in cols], 1)
+    idx = np.clip(np.searchsorted(truth.t_s, t_s), 0, len(truth.t_s) - 1)
+    R = quat_to_mat(truth.q_wb[idx])
+    p = np.stack([np.interp(t_s, truth.t_s, truth.p_wb_m[:, i]) for i in range(3)], 1)
+    return np.einsum("nij,nlj->nli", R, kin.foot_positions_b(q[:, :4], q[:, 4:])) + p[:, None], R
+
+
+def parse_overrides(items: list[str]) -> dict[str, float]:
+    """``["name=value", ...]`` → LeggedEkfParams overrides."""
+    return {k: float(v) for k, v in (kv.split("=") for kv in items)}
+
+
+def foot_speeds(run: Run, t_s: np.ndarray) -> np.ndarray:
+    """(N, 4) true horizontal foot-centre speeds at ``t_s`` (kinematics on true angles)."""
+    pw, _ = true_feet_w(run.truth, t_s)
     dt = np.diff(t_s, prepend=t_s[0] - 1.0)
     v = np.diff(pw, axis=0, prepend=pw[:1]) / np.where(dt > 0, dt, np.nan)[:, None, None]
     return np.linalg.norm(v[..., :2], axis=2)
@@ -120,7 +130,7 @@ def main() -> None:
         "--set", nargs="*", default=[], help="candidate parameters, name=value (LeggedEkfParams)"
     )
     args = ap.parse_args()
-    overrides = {k: float(v) for k, v in (kv.split("=") for kv in args.set)}
+    overrides = parse_overrides(args.set)
     for seed in args.seeds:
         print(json.dumps(measure(seed, args.duration, overrides)), flush=True)
 

@@ -27,6 +27,8 @@ from sim.closed_loop.sensing import unknown_terrain_params
 from sim.imu import simulate_imu
 from sim.imu_params import preset
 
+from .legged_slip import parse_overrides, true_feet_w
+
 
 def heading_speed(q_wb: np.ndarray, v_w: np.ndarray) -> np.ndarray:
     h = quat_to_mat(q_wb)[:, :2, 0]
@@ -36,15 +38,7 @@ def heading_speed(q_wb: np.ndarray, v_w: np.ndarray) -> np.ndarray:
 
 def true_foot_forward(truth, t: np.ndarray) -> np.ndarray:
     """(N, 4) true forward (heading-frame) velocity of each foot centre at ``t``."""
-    desc = load_robot_description()
-    kin = LegKinematics(desc)
-    names = list(truth.joint_names)
-    cols = [names.index(n) for n in desc.servo_order]
-    q = np.stack([np.interp(t, truth.t_s, truth.joint_pos_rad[:, j]) for j in cols], 1)
-    idx = np.clip(np.searchsorted(truth.t_s, t), 0, len(truth.t_s) - 1)
-    R = quat_to_mat(truth.q_wb[idx])
-    p = np.stack([np.interp(t, truth.t_s, truth.p_wb_m[:, i]) for i in range(3)], 1)
-    pw = np.einsum("nij,nlj->nli", R, kin.foot_positions_b(q[:, :4], q[:, 4:])) + p[:, None]
+    pw, R = true_feet_w(truth, t)
     v = np.gradient(pw, t, axis=0)
     h = R[:, :2, 0] / np.linalg.norm(R[:, :2, 0], axis=1, keepdims=True)
     return np.einsum("nlk,nk->nl", v[..., :2], h)
@@ -55,7 +49,7 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
     ap.add_argument("--set", nargs="*", default=[])
     args = ap.parse_args()
-    over = {k: float(v) for k, v in (kv.split("=") for kv in args.set)}
+    over = parse_overrides(args.set)
     desc = load_robot_description()
     prof = DeflectionProfile.load(str(DEFAULT_PROFILE))
     for seed in args.seeds:
@@ -112,7 +106,8 @@ def main() -> None:
                     v = vf[:, cols][m]
                     cells.append(
                         f"{name} trust {w.mean():.2f} v_foot {np.median(v):+.3f}"
-                        if m.any() else f"{name} -"
+                        if m.any()
+                        else f"{name} -"
                     )
                 print(f"   {pair} {lo:3d}-{lo + 30:3d}: " + " | ".join(cells))
         # The joint model's error rate in the trusted windows: d/dt (true − commanded+profile).
