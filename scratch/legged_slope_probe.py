@@ -87,9 +87,9 @@ def main() -> None:
             pitch_err = np.degrees(
                 np.arcsin(-quat_to_mat(out.q_wb)[:, 2, 0]) - np.arcsin(-quat_to_mat(q_ref)[:, 2, 0])
             )
-            line.append(f"pitch err slope {np.nanmean(pitch_err[slope]):+.2f} deg")
             line.append(
-                f"{name} bias slope {np.nanmean(e[slope]):+.3f} flat {np.nanmean(e[flat]):+.3f}"
+                f"{name}: bias slope {np.nanmean(e[slope]):+.3f} flat {np.nanmean(e[flat]):+.3f}"
+                f" (pitch error on the slope {np.nanmean(pitch_err[slope]):+.2f}°);"
             )
         print("  ".join(line), flush=True)
         legs = leg_inputs_from_commands(
@@ -110,7 +110,8 @@ def main() -> None:
                         else f"{name} -"
                     )
                 print(f"   {pair} {lo:3d}-{lo + 30:3d}: " + " | ".join(cells))
-        # The joint model's error rate in the trusted windows: d/dt (true − commanded+profile).
+        # The joint model's kinematic speed error in the trusted windows (commanded+profile
+        # against the true angles), and with the feet's own motion.
         names = list(tr.joint_names)
         q_true = np.stack(
             [np.interp(t, tr.t_s, tr.joint_pos_rad[:, names.index(n)]) for n in desc.servo_order],
