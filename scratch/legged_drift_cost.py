@@ -26,7 +26,8 @@ def main() -> None:
             LeggedEkf(params).run(*args)
             best[name] = min(best[name], time.perf_counter() - t0)
     n = len(args[0])
-    print({name: round(n / s) for name, s in best.items()}, f"on/off {best['off'] / best['on']:.3f}")
+    rates = {name: round(n / s) for name, s in best.items()}
+    print(rates, f"on/off {best['off'] / best['on']:.3f}")
 
 
 if __name__ == "__main__":
