@@ -813,8 +813,8 @@ def _tilt_update(
 def _drift_reset(s: NDArray[np.float64], leg: int) -> None:
     """A leg that is not standing (or restarts): its stance-drift test starts afresh."""
     s[S_DR_K + leg] = 0.0
-    for i in range(3):
-        s[S_DR_D + 3 * leg + i] = 0.0
+    s[S_DR_D + 2 * leg] = 0.0
+    s[S_DR_D + 2 * leg + 1] = 0.0
 
 
 @numba.njit(cache=True, inline="always")
@@ -829,7 +829,7 @@ def _drift_test(
     dr: NDArray[np.float64],
 ) -> float:
     """Stance-drift statistic of one leg's innovation ``y`` (world, m/s), NaN when the leg is
-    beyond the tested stance samples; the candidate displacement goes to ``dr[4 + 3 leg:]``
+    beyond the tested stance samples; the candidate displacement goes to ``dr[4 + 2 leg:]``
     (:func:`_drift_decide` keeps it or not).
 
     The innovation integrated over the stance, in the trunk frame, is the foot's
@@ -849,25 +849,20 @@ def _drift_test(
     """
     k = int(s[S_DR_K + leg])
     s[S_DR_K + leg] = k + 1.0
-    d = S_DR_D + 3 * leg
+    d = S_DR_D + 2 * leg
     if k >= N_DRIFT:
         return math.nan
-    dk0 = s[d]
-    dk1 = s[d + 1]
-    dk2 = s[d + 2]
-    dk0 += dt * (Rwb[0, 0] * y[0] + Rwb[1, 0] * y[1] + Rwb[2, 0] * y[2])
-    dk1 += dt * (Rwb[0, 1] * y[0] + Rwb[1, 1] * y[1] + Rwb[2, 1] * y[2])
-    dk2 += dt * (Rwb[0, 2] * y[0] + Rwb[1, 2] * y[1] + Rwb[2, 2] * y[2])
+    # Trunk x and y of the displacement (its z, the knee spring's sag, is not tested).
+    dk0 = s[d] + dt * (Rwb[0, 0] * y[0] + Rwb[1, 0] * y[1] + Rwb[2, 0] * y[2])
+    dk1 = s[d + 1] + dt * (Rwb[0, 1] * y[0] + Rwb[1, 1] * y[1] + Rwb[2, 1] * y[2])
     cell = leg * N_DRIFT + k
-    b = S_DR_B + 3 * cell
-    v = S_DR_V + 3 * cell
+    b = S_DR_B + 2 * cell
+    v = S_DR_V + 2 * cell
     floor2 = prm[_P_DRFLOOR] ** 2 / w
     e0 = dk0 - s[b]
     e1 = dk1 - s[b + 1]
-    e2 = dk2 - s[b + 2]
     s0 = s[v] + floor2
     s1 = s[v + 1] + floor2
-    s2 = s[v + 2] + floor2
     stat = e0 * e0 / s0 + e1 * e1 / s1
     mem = prm[_P_DRMEM]
     if mem > 0.0:
@@ -876,21 +871,15 @@ def _drift_test(
         if not (stat <= prm[_P_DRGATE]):
             a *= _DRIFT_OUTLIER_WEIGHT
         s[S_DR_N + cell] = n + 1.0
-        lim0 = 3.0 * math.sqrt(s0)
-        lim1 = 3.0 * math.sqrt(s1)
-        lim2 = 3.0 * math.sqrt(s2)
-        c0 = min(max(e0, -lim0), lim0)
-        c1 = min(max(e1, -lim1), lim1)
-        c2 = min(max(e2, -lim2), lim2)
+        # The deviations clipped at 3σ (a square root only where one is clipped).
+        c0 = e0 if e0 * e0 <= 9.0 * s0 else math.copysign(3.0 * math.sqrt(s0), e0)
+        c1 = e1 if e1 * e1 <= 9.0 * s1 else math.copysign(3.0 * math.sqrt(s1), e1)
         s[b] += a * c0
         s[b + 1] += a * c1
-        s[b + 2] += a * c2
         s[v] += a * ((1.0 - a) * c0 * c0 - s[v])
         s[v + 1] += a * ((1.0 - a) * c1 * c1 - s[v + 1])
-        s[v + 2] += a * ((1.0 - a) * c2 * c2 - s[v + 2])
-    dr[4 + 3 * leg] = dk0
-    dr[5 + 3 * leg] = dk1
-    dr[6 + 3 * leg] = dk2
+    dr[4 + 2 * leg] = dk0
+    dr[5 + 2 * leg] = dk1
     return stat
 
 
@@ -925,8 +914,8 @@ def _drift_decide(
     whole = prm[_P_DRWHOLE] > 0.0
     for leg in range(N_LEGS):
         if math.isfinite(dr[leg]) and (dr[16 + leg] == 1.0 or whole):
-            for i in range(3):
-                s[S_DR_D + 3 * leg + i] = dr[4 + 3 * leg + i]
+            s[S_DR_D + 2 * leg] = dr[4 + 2 * leg]
+            s[S_DR_D + 2 * leg + 1] = dr[5 + 2 * leg]
 
 
 @numba.njit(cache=True, inline="always")
@@ -1584,7 +1573,7 @@ _PINNED_PARAMS = (
     "delay_rw_s_sqrt_s", "delay_max_periods", "gyro_range_rad_s", "acc_range_mps2",
     "acc_missing_sigma_mps2", "dt_max_s",
 )  # fmt: skip
-_PINNED_LAYOUT = (16, 14, 4, 4, 13, 8, 0, 3, 6, 9, 12, 13, 14, 419, 65, 51)
+_PINNED_LAYOUT = (16, 14, 4, 4, 13, 8, 0, 3, 6, 9, 12, 13, 14, 347, 65, 51)
 _LAYOUT = (
     N_ERR, N_GAIT, N_LEGS, N_BUF, LEG_ROW, N_DRIFT, 0, 3, E_BG, E_BA, E_DG, E_DA, E_MU, S_LEN,
     O_LEN, N_LEG_PARAMS,

@@ -62,16 +62,14 @@ S_PREV_OK = S_LB + N_BUF * LEG_ROW  # per leg: 1 if u at the last step is valid 
 S_PREV_U = S_PREV_OK + N_LEGS  # per leg: u = R_wb (p_foot − r_imu) at the last step (4 × 3)
 S_PREV_R = S_PREV_U + 3 * N_LEGS  # R_ws at the last step, row major (9)
 S_PREV_F = S_PREV_R + 9  # per leg: foot orientation in the world at the last step (4 × 9)
-# Stance-drift test (kernel ``_drift_test``): per leg the stance sample index k, the
-# displacement D accumulated over the stance (trunk frame) and the latch (rejected for the rest
-# of the stance); per leg and stance sample the baseline of D over past strides, its per-axis
-# variance and the count of strides it has seen.
+# Stance-drift test (kernel ``_drift_test``): per leg the stance sample index k and the
+# displacement D accumulated over the stance (trunk x, y); per leg and stance sample the
+# baseline of D over past strides, its per-axis variance and the count of strides it has seen.
 S_DR_K = S_PREV_F + 9 * N_LEGS  # per leg: stance sample index (4)
-S_DR_D = S_DR_K + N_LEGS  # per leg: displacement over the stance, trunk frame (4 × 3), m
-S_DR_LATCH = S_DR_D + 3 * N_LEGS  # per leg: 1 = rejected until the stance ends (4)
-S_DR_B = S_DR_LATCH + N_LEGS  # baseline of D: leg × stance sample × 3, m
-S_DR_V = S_DR_B + 3 * N_LEGS * N_DRIFT  # variance about the baseline: leg × sample × 3, m²
-S_DR_N = S_DR_V + 3 * N_LEGS * N_DRIFT  # strides seen: leg × sample
+S_DR_D = S_DR_K + N_LEGS  # per leg: displacement over the stance, trunk x and y (4 × 2), m
+S_DR_B = S_DR_D + 2 * N_LEGS  # baseline of D: leg × stance sample × 2, m
+S_DR_V = S_DR_B + 2 * N_LEGS * N_DRIFT  # variance about the baseline: leg × sample × 2, m²
+S_DR_N = S_DR_V + 2 * N_LEGS * N_DRIFT  # strides seen: leg × sample
 S_LEN = S_DR_N + N_LEGS * N_DRIFT
 
 # Output row.
