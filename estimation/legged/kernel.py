@@ -1041,24 +1041,26 @@ def _fuse_legs(
             Hm[2, c] = -((ux * r1 - uy * r0) - (px * q1 - py * q0)) * inv_dt
         # R = (R_wb J diag(ch, ck) Jᵀ R_wbᵀ + diag(σ_s², σ_s², σ_s,z²)) / w
         inv_w = 1.0 / trust[leg]
-        for i in range(3):
-            ai = Rwb[i, 0] * Jc[leg, 0, 0] + Rwb[i, 1] * Jc[leg, 1, 0] + Rwb[i, 2] * Jc[leg, 2, 0]
-            bi = Rwb[i, 0] * Jc[leg, 0, 1] + Rwb[i, 1] * Jc[leg, 1, 1] + Rwb[i, 2] * Jc[leg, 2, 1]
-            for j in range(i, 3):
-                aj = (
-                    Rwb[j, 0] * Jc[leg, 0, 0]
-                    + Rwb[j, 1] * Jc[leg, 1, 0]
-                    + Rwb[j, 2] * Jc[leg, 2, 0]
-                )
-                bj = (
-                    Rwb[j, 0] * Jc[leg, 0, 1]
-                    + Rwb[j, 1] * Jc[leg, 1, 1]
-                    + Rwb[j, 2] * Jc[leg, 2, 1]
-                )
-                iso = 0.0 if i != j else (slipz2 if i == 2 else slip2)
-                v = (ch * ai * aj + ck * bi * bj + iso) * inv_w
-                Rm[i, j] = v
-                Rm[j, i] = v
+        # a = R_wb J[:, hip], b = R_wb J[:, knee] (world), each computed once.
+        J = Jc[leg]
+        a0 = Rwb[0, 0] * J[0, 0] + Rwb[0, 1] * J[1, 0] + Rwb[0, 2] * J[2, 0]
+        a1 = Rwb[1, 0] * J[0, 0] + Rwb[1, 1] * J[1, 0] + Rwb[1, 2] * J[2, 0]
+        a2 = Rwb[2, 0] * J[0, 0] + Rwb[2, 1] * J[1, 0] + Rwb[2, 2] * J[2, 0]
+        b0 = Rwb[0, 0] * J[0, 1] + Rwb[0, 1] * J[1, 1] + Rwb[0, 2] * J[2, 1]
+        b1 = Rwb[1, 0] * J[0, 1] + Rwb[1, 1] * J[1, 1] + Rwb[1, 2] * J[2, 1]
+        b2 = Rwb[2, 0] * J[0, 1] + Rwb[2, 1] * J[1, 1] + Rwb[2, 2] * J[2, 1]
+        Rm[0, 0] = (ch * a0 * a0 + ck * b0 * b0 + slip2) * inv_w
+        Rm[1, 1] = (ch * a1 * a1 + ck * b1 * b1 + slip2) * inv_w
+        Rm[2, 2] = (ch * a2 * a2 + ck * b2 * b2 + slipz2) * inv_w
+        v = (ch * a0 * a1 + ck * b0 * b1) * inv_w
+        Rm[0, 1] = v
+        Rm[1, 0] = v
+        v = (ch * a0 * a2 + ck * b0 * b2) * inv_w
+        Rm[0, 2] = v
+        Rm[2, 0] = v
+        v = (ch * a1 * a2 + ck * b1 * b2) * inv_w
+        Rm[1, 2] = v
+        Rm[2, 1] = v
         nis, accepted = _leg_update(P, dx, vbar, y, Rm, Hm, prm[_P_GATE], PHt, est_mu)
         out[O_NIS + leg] = nis
         if accepted:
