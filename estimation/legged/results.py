@@ -134,7 +134,7 @@ class LeggedEstimate:
 
     @property
     def legs_rejected(self) -> int:
-        """Bit mask of the legs the consistency gate rejected."""
+        """Bit mask of the legs rejected (by the χ² gate or the stance-drift test)."""
         return int(self._o[O_REJ])
 
     @property
@@ -182,7 +182,7 @@ class LeggedResults:
     legs_used: NDArray[np.int64]
     """(N,) bit masks of the legs fused."""
     legs_rejected: NDArray[np.int64]
-    """(N,) bit masks of the legs rejected by the gate."""
+    """(N,) bit masks of the legs rejected (by the χ² gate or the stance-drift test)."""
     flags: NDArray[np.int64]
     """(N,) ``FLAG_*`` bits."""
 
