@@ -863,11 +863,11 @@ def _drift_test(
     e1 = dk1 - s[b + 1]
     s0 = s[v] + floor2
     s1 = s[v + 1] + floor2
-    stat = e0 * e0 / s0 + e1 * e1 / s1
+    stat = (e0 * e0 * s1 + e1 * e1 * s0) / (s0 * s1)
     mem = prm[_P_DRMEM]
     if mem > 0.0:
         n = s[S_DR_N + cell]
-        a = max(1.0 / (n + 1.0), 1.0 / mem)
+        a = 1.0 / (n + 1.0) if n + 1.0 < mem else 1.0 / mem
         if not (stat <= prm[_P_DRGATE]):
             a *= _DRIFT_OUTLIER_WEIGHT
         s[S_DR_N + cell] = n + 1.0
