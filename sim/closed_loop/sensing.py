@@ -11,11 +11,13 @@ and upward speed from its trunk-origin velocity. The IMU's generator is the offl
 ``simulate`` of the same truth hold the same IMU samples.
 
 How good the speed is depends on the gait (``scratch/in_loop_speed_bias.py``: 12 s open-loop
-trots, seed 11, speed averaged over a gait cycle, after 3 s). The filter's deflection profile was
-fitted on the 2.5 Hz trot, so with the CPG at 2.0 / 3.0 Hz the estimate is biased by
-+0.046 / −0.064 m/s (rigid), +0.030 / −0.080 m/s (velcro), while with the hip amplitude at
-0.2-0.4 rad and 2.5 Hz the bias stays within 0.026 m/s (cycle-averaged RMSE 0.013-0.036 rigid,
-0.013-0.066 velcro). A speed controller fed the estimate should act on the hip amplitude.
+trots, seed 11, speed averaged over a gait cycle, after 3 s; measured with the stance-drift test
+on). The filter's deflection profile was fitted on the 2.5 Hz trot, so with the CPG at 2.0 / 3.0
+Hz the estimate is biased by +0.041 / −0.030 m/s (rigid), +0.033 / −0.027 m/s (velcro), while
+with the hip amplitude at 0.2-0.4 rad and 2.5 Hz the bias stays within +0.045 m/s
+(cycle-averaged RMSE 0.017-0.053 rigid, 0.016-0.088 velcro; the velcro trot at 0.4 rad falls
+over, and a filter whose robot lies on its side has nothing valid to report). A speed controller
+fed the estimate should act on the hip amplitude.
 """
 
 from __future__ import annotations
