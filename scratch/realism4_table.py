@@ -11,7 +11,10 @@ from pathlib import Path
 import numpy as np
 
 FILTERS = ("raw", "lowpass", "median", "kalman")
-REPORT = {"raw": (0.44, 3.08), "lowpass": (0.28, None), "median": (0.51, None), "kalman": (0.59, None)}
+HEAD = (
+    "| seed | raw | low-pass | median | KF | order | RMSE raw / KF m/s² "
+    "| EKF roll / pitch ° | VQF roll / pitch ° |"
+)
 
 
 def main() -> None:
@@ -19,7 +22,7 @@ def main() -> None:
     for preset in sorted(p.name for p in root.iterdir() if p.is_dir()):
         files = sorted((root / preset).glob("seed_*.json"), key=lambda p: int(p.stem[5:]))
         print(f"\n## {preset}\n")
-        print("| seed | raw | low-pass | median | KF | order | RMSE raw / KF m/s² | EKF roll / pitch ° | VQF roll / pitch ° |")
+        print(HEAD)
         print("|---|---|---|---|---|---|---|---|---|")
         corr, att = [], []
         for f in files:
@@ -30,14 +33,17 @@ def main() -> None:
             corr.append(c + [fa["raw"]["rmse"], fa["kalman"]["rmse"]])
             att.append(a)
             ok = "yes" if c[0] < c[2] < c[3] else "no"
-            print(f"| {f.stem[5:]} | {c[0]:.3f} | {c[1]:.3f} | {c[2]:.3f} | {c[3]:.3f} | {ok} | "
-                  f"{fa['raw']['rmse']:.2f} / {fa['kalman']['rmse']:.2f} | {a[0]:.2f} / {a[1]:.2f} | {a[2]:.2f} / {a[3]:.2f} |")
+            rmse = f"{fa['raw']['rmse']:.2f} / {fa['kalman']['rmse']:.2f}"
+            cells = " | ".join(f"{x:.3f}" for x in c)
+            angles = f"{a[0]:.2f} / {a[1]:.2f} | {a[2]:.2f} / {a[3]:.2f}"
+            print(f"| {f.stem[5:]} | {cells} | {ok} | {rmse} | {angles} |")
         m = np.mean(corr, axis=0)
         s = np.std(corr, axis=0, ddof=1)
         am = np.mean(att, axis=0)
         n_ok = sum(r[0] < r[2] < r[3] for r in corr)
-        print(f"| mean ± sd | {m[0]:.2f} ± {s[0]:.2f} | {m[1]:.2f} ± {s[1]:.2f} | {m[2]:.2f} ± {s[2]:.2f} | "
-              f"{m[3]:.2f} ± {s[3]:.2f} | {n_ok}/{len(corr)} | {m[4]:.2f} / {m[5]:.2f} | {am[0]:.2f} / {am[1]:.2f} | {am[2]:.2f} / {am[3]:.2f} |")
+        cells = " | ".join(f"{m[i]:.2f} ± {s[i]:.2f}" for i in range(4))
+        angles = f"{am[0]:.2f} / {am[1]:.2f} | {am[2]:.2f} / {am[3]:.2f}"
+        print(f"| mean ± sd | {cells} | {n_ok}/{len(corr)} | {m[4]:.2f} / {m[5]:.2f} | {angles} |")
 
 
 if __name__ == "__main__":
