@@ -260,7 +260,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--imu",
         default="seed_2012",
-        help="IMU preset for .mcap output: seed_2012 (default), better, ideal",
+        help="IMU preset for .mcap output: seed_2012 (default), report_2012 (the seed chips "
+        "stamped by sample index, as the report's driver logged them), better, ideal",
     )
     p.add_argument("--imu-rate", type=float, default=None, help="IMU output rate, Hz (50-1000)")
     p.add_argument(
