@@ -98,3 +98,19 @@ def test_same_seed_same_numbers() -> None:
     a, b = numbers(cfg), numbers(cfg)
     assert a == b
     assert numbers(replace(cfg, seed=6))["table_6_2"] != a["table_6_2"]
+
+
+def test_reproduce_imu_preset_option(tmp_path, capsys) -> None:
+    """``--imu`` picks the IMU preset of every recording; an unknown one is a one-line error
+    naming the option and the presets; ``--imu`` with ``--seeds`` is refused."""
+    from trotlab.experiments.reproduce.config import ReproduceConfig
+
+    assert ReproduceConfig.make(quick=True, imu_preset="report_2012").imu_preset == "report_2012"
+    assert ReproduceConfig.make().imu_preset == "seed_2012"
+    assert main(["reproduce", "-o", str(tmp_path / "a"), "--quick", "--imu", "nope"]) == 2
+    err = capsys.readouterr().err
+    assert "--imu" in err and "report_2012" in err and err.count("\n") == 1
+    args = ["reproduce", "-o", str(tmp_path / "b"), "--seeds", "0-1", "--imu", "report_2012"]
+    assert main(args) == 2
+    assert "--imu" in capsys.readouterr().err
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
