@@ -287,19 +287,18 @@ def _control_step(
 def _control_frames(
     cpg_buf: NDArray[np.float64],
     servo_buf: NDArray[np.float64],
+    servo_out: NDArray[np.float64],
     dt_s: float,
     command: NDArray[np.float64],
     servo: NDArray[np.float64],
     phase: NDArray[np.float64],
     amplitude: NDArray[np.float64],
 ) -> None:
-    nout = servo.shape[1]
     for k in range(command.shape[0]):
         _control_step(cpg_buf, servo_buf, dt_s)
         for j in range(8):
             command[k, j] = cpg_buf[_OUT + j]
-        for j in range(nout):
-            servo[k, j] = servo_buf[servo_buf.shape[0] - nout + j]
+            servo[k, j] = servo_out[j]
         _warped_phases(cpg_buf, phase[k])
         for i in range(4):
             amplitude[k, i] = cpg_buf[_AMP + i]
@@ -452,7 +451,9 @@ def control_frames(
         raise ValueError(f"the trot controller drives 8 servos, the bank has {servos.n}")
     command, servo = np.empty((n, 8)), np.empty((n, 8))
     phase, amplitude = np.empty((n, 4)), np.empty((n, 4))
-    _control_frames(cpg.buf, servos.buf, float(servos.dt_s), command, servo, phase, amplitude)
+    _control_frames(
+        cpg.buf, servos.buf, servos.out_rad, float(servos.dt_s), command, servo, phase, amplitude
+    )
     return command, servo, phase, amplitude
 
 
