@@ -954,6 +954,47 @@ def _leg_innovation(
 
 
 @numba.njit(cache=True, inline="always")
+def _drift_screen(
+    s: NDArray[np.float64],
+    prm: NDArray[np.float64],
+    legs: NDArray[np.float64],
+    u: NDArray[np.float64],
+    Wf: NDArray[np.float64],
+    ok: NDArray[np.bool_],
+    trust: NDArray[np.float64],
+    Rwb: NDArray[np.float64],
+    roll: float,
+    inv_dt: float,
+    dt: float,
+    mx: float,
+    my: float,
+    mz: float,
+    vbar: NDArray[np.float64],
+    y: NDArray[np.float64],
+    out: NDArray[np.float64],
+    dr: NDArray[np.float64],
+) -> None:
+    """The stance-drift test on every standing leg, before any update (the innovations do not
+    depend on the order of the updates: those go to dx, not the nominal state). Leaves in
+    ``dr`` each leg's statistic (``dr[leg]``), verdict (``dr[16 + leg]``, 1 = use it),
+    innovation (``dr[20 + 3 leg:]``) and v̄ (``dr[32 + 3 leg:]``), for :func:`_fuse_legs`."""
+    for leg in range(N_LEGS):
+        dr[leg] = math.nan
+        dr[16 + leg] = 0.0
+        if not (ok[leg] and s[S_PREV_OK + leg] == 1.0):
+            _drift_reset(s, leg)
+            continue
+        _leg_innovation(s, legs, leg, u, Wf, roll, inv_dt, dt, mx, my, mz, vbar, y)
+        for i in range(3):
+            dr[20 + 3 * leg + i] = y[i]
+            dr[32 + 3 * leg + i] = vbar[i]
+        dr[leg] = _drift_test(s, prm, leg, y, Rwb, dt, trust[leg], dr)
+        dr[16 + leg] = 1.0
+        out[O_DRIFT + leg] = dr[leg]
+    _drift_decide(s, prm, dr)
+
+
+@numba.njit(cache=True, inline="always")
 def _fuse_legs(
     s: NDArray[np.float64],
     P: NDArray[np.float64],
@@ -994,22 +1035,9 @@ def _fuse_legs(
     inv_dt = 1.0 / dt
     drift_on = prm[_P_DRGATE] > 0.0
     if drift_on:
-        # The stance-drift test first, on every standing leg (the innovations do not depend
-        # on the order of the updates: those go to dx, not the nominal state).
-        for leg in range(N_LEGS):
-            dr[leg] = math.nan
-            dr[16 + leg] = 0.0
-            if not (ok[leg] and s[S_PREV_OK + leg] == 1.0):
-                _drift_reset(s, leg)
-                continue
-            _leg_innovation(s, legs, leg, u, Wf, roll, inv_dt, dt, mx, my, mz, vbar, y)
-            for i in range(3):
-                dr[20 + 3 * leg + i] = y[i]
-                dr[32 + 3 * leg + i] = vbar[i]
-            dr[leg] = _drift_test(s, prm, leg, y, Rwb, dt, trust[leg], dr)
-            dr[16 + leg] = 1.0
-            out[O_DRIFT + leg] = dr[leg]
-        _drift_decide(s, prm, dr)
+        _drift_screen(
+            s, prm, legs, u, Wf, ok, trust, Rwb, roll, inv_dt, dt, mx, my, mz, vbar, y, out, dr
+        )
     for leg in range(N_LEGS):
         if not (ok[leg] and s[S_PREV_OK + leg] == 1.0):
             continue
