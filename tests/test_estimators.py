@@ -52,7 +52,8 @@ def _imu(n: int = 2000, seed: int = 4) -> tuple[ImuSeries, np.ndarray]:
 
 def test_registry_names_are_topic_names_and_written_out() -> None:
     assert names() == (
-        "ekf", "ekf_smoother", "gyro", "vqf", "vqf_offline", "imufusion", "legged"
+        "ekf", "ekf_smoother", "gyro", "vqf", "vqf_offline", "imufusion", "legged",
+        "legged_soft_mount",
     )  # fmt: skip
     assert len({s.name for s in ESTIMATORS}) == len(ESTIMATORS)
     for spec in ESTIMATORS:
@@ -60,7 +61,7 @@ def test_registry_names_are_topic_names_and_written_out() -> None:
         assert spec.summary and "\n" not in spec.summary
     assert {s.name for s in ESTIMATORS if s.streaming} == {"ekf", "vqf"}
     assert {s.name for s in ESTIMATORS if s.uses_param_set} == {"ekf", "ekf_smoother"}
-    assert {s.name for s in ESTIMATORS if s.needs_control} == {"legged"}
+    assert {s.name for s in ESTIMATORS if s.needs_control} == {"legged", "legged_soft_mount"}
     assert dict(ALIASES) == {"ekf-smoother": "ekf_smoother", "vqf-offline": "vqf_offline"}
     assert canonical_name("vqf-offline") == "vqf_offline" and get_spec("ekf-smoother").name == (
         "ekf_smoother"

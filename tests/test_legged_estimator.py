@@ -12,6 +12,7 @@ import pytest
 from estimation.errors import InputError
 from estimation.estimators.base import Estimator, EstimatorConfig
 from estimation.estimators.registry import create
+from estimation.legged.params import LeggedEkfParams
 from estimation.logio import read_log, write_log
 from estimation.types import ControlSeries
 from trotlab.cli import main
@@ -54,24 +55,41 @@ def test_simulated_log_carries_the_controller(cheetah_run, cheetah_log) -> None:
 
 
 def test_registry_legged_needs_the_control_channel() -> None:
-    with pytest.raises(InputError, match="/control/block") as exc:
-        create("legged", EstimatorConfig(rate_hz=50.0))
-    assert "\n" not in str(exc.value) and "trotlab simulate" in str(exc.value)
+    for name in ("legged", "legged_soft_mount"):
+        with pytest.raises(InputError, match="/control/block") as exc:
+            create(name, EstimatorConfig(rate_hz=50.0))
+        assert "\n" not in str(exc.value) and "trotlab simulate" in str(exc.value)
+        assert name in str(exc.value)
+
+
+def test_soft_mount_preset_is_the_defaults_with_its_three_changes() -> None:
+    soft = LeggedEkfParams.soft_mount().to_dict()
+    base = LeggedEkfParams().to_dict()
+    changed = {k for k in base if soft[k] != base[k]}
+    assert changed == {"accel_bias_rw_mps2_sqrt_s", "accel_noise_mps2_sqrt_hz", "flat_ground_m"}
+    assert soft["accel_bias_rw_mps2_sqrt_s"] > 100 * base["accel_bias_rw_mps2_sqrt_s"]
+    assert LeggedEkfParams.soft_mount(flat_ground_m=0.0).flat_ground_m == 0.0
+    with pytest.raises(InputError, match="accel_noise_mps2_sqrt_hz"):
+        LeggedEkfParams.soft_mount(accel_noise_mps2_sqrt_hz=-1.0)
 
 
 def test_estimate_legged_writes_pose_and_twist(cheetah_run, cheetah_log, tmp_path: Path) -> None:
     src = tmp_path / "in.mcap"
     shutil.copy(cheetah_log, src)
     out = tmp_path / "out.mcap"
-    assert main(["estimate", str(src), "-o", str(out), "--filter", "legged"]) == 0
+    assert main(["estimate", str(src), "-o", str(out), "--filter", "legged,legged_soft_mount"]) == 0
     log = read_log(out)
     est = log.estimates["legged"]
+    soft_est = log.estimates["legged_soft_mount"]
+    assert soft_est.v_w_mps is not None and soft_est.v_w_mps.shape == est.v_w_mps.shape
     assert est.v_w_mps is not None and est.p_w_m is not None
     assert log.control is not None  # the input's channels are kept
     # Rows describe the accelerometer samples' instants, a few ms before the stamps.
     lag = log.imu.t_s - est.t_s
     assert np.all((lag >= 0.0) & (lag < 0.05))
     assert isinstance(create("legged", EstimatorConfig(control=log.control)), Estimator)
+    soft = create("legged_soft_mount", EstimatorConfig(control=log.control))
+    assert soft.params_dict() == LeggedEkfParams.soft_mount().to_dict()
     # The trot's forward speed (3 s from standing): the estimate follows the truth.
     tr = cheetah_run.truth
     keep = est.t_s > 1.0

@@ -32,7 +32,13 @@ from ..logio.topics import CONTROL_BLOCK
 from ..types import ControlSeries, ImuSeries
 from .base import Estimate, EstimateInfo, EstimatorConfig, prepare_imu
 
-__all__ = ["DEFAULT_PROFILE", "LeggedEstimator", "make_legged", "require_control"]
+__all__ = [
+    "DEFAULT_PROFILE",
+    "LeggedEstimator",
+    "make_legged",
+    "make_legged_soft_mount",
+    "require_control",
+]
 
 DEFAULT_PROFILE = CHEETAH_CUB_DIR / "robot_description.deflection_trot_2p5hz.toml"
 """The commanded-angle deflection profile fitted on the training seeds of the 2.5 Hz trot."""
@@ -150,3 +156,10 @@ class LeggedEstimator:
 def make_legged(config: EstimatorConfig) -> LeggedEstimator:
     """Registry factory: the legged filter on ``config.control`` (required)."""
     return LeggedEstimator(require_control(config.control, "estimator legged"))
+
+
+def make_legged_soft_mount(config: EstimatorConfig) -> LeggedEstimator:
+    """Registry factory: the legged filter tuned for an IMU on a compliant mount
+    (:meth:`~estimation.legged.params.LeggedEkfParams.soft_mount`)."""
+    control = require_control(config.control, "estimator legged_soft_mount")
+    return LeggedEstimator(control, LeggedEkfParams.soft_mount(), name="legged_soft_mount")

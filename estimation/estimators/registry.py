@@ -22,7 +22,7 @@ from .base import Estimator, EstimatorConfig
 from .catalog import EstimatorCatalog
 from .ekf import make_ekf, make_smoother
 from .gyro import make_gyro
-from .legged import make_legged
+from .legged import make_legged, make_legged_soft_mount
 from .libraries import make_imufusion, make_vqf, make_vqf_offline
 from .spec import EstimatorSpec
 
@@ -39,8 +39,6 @@ __all__ = [
 ]
 
 
-
-
 ESTIMATORS: tuple[EstimatorSpec, ...] = (
     EstimatorSpec("ekf", "our streaming attitude EKF", True, make_ekf, uses_param_set=True),
     EstimatorSpec(
@@ -55,6 +53,13 @@ ESTIMATORS: tuple[EstimatorSpec, ...] = (
         "legged-inertial EKF: IMU + commanded leg kinematics (needs /control/block)",
         False,
         make_legged,
+        needs_control=True,
+    ),
+    EstimatorSpec(
+        "legged_soft_mount",
+        "the legged EKF tuned for an IMU on a compliant (Velcro) mount (needs /control/block)",
+        False,
+        make_legged_soft_mount,
         needs_control=True,
     ),
 )

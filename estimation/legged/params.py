@@ -1,10 +1,12 @@
 """Tuning of the legged-inertial EKF (:class:`LeggedEkfParams`) and the kernel's indices of it.
 
 Symbols as in :mod:`estimation.legged.filter`. The defaults are for commanded joint angles (no
-encoders) and the simulated RM-G146 read at 50 Hz; :meth:`LeggedEkfParams.encoders` is the set
-for measured joint angles. Both were chosen on the training seeds of simulated 30 s
-``cheetah_run``s (``scratch/legged_tune.py``), never on the held-out seeds the issue's numbers
-are reported on.
+encoders) and the simulated RM-G146 read at 50 Hz on a rigid mount;
+:meth:`LeggedEkfParams.encoders` is the set for measured joint angles,
+:meth:`LeggedEkfParams.soft_mount` the one for an IMU on a compliant (Velcro) mount. All were
+chosen on the training seeds of simulated 30 s ``cheetah_run``s (``scratch/legged_tune.py``,
+``scratch/legged_variant_params.py``), never on the held-out seeds the issue's numbers are
+reported on.
 """
 
 from __future__ import annotations
@@ -208,6 +210,33 @@ class LeggedEkfParams:
             "foot_slip_mps": 0.14,
             "foot_slip_z_mps": 0.1,
             "flat_ground_m": 0.003,
+        }
+        base.update(overrides)
+        return cls(**base)
+
+    @classmethod
+    def soft_mount(cls, **overrides: float) -> LeggedEkfParams:
+        """Commanded angles, with the IMU board on a compliant mount (the simulated Velcro pad).
+
+        On the pad the board rings (in-plane at 16 Hz, in compression at 60 Hz, above the
+        50 Hz reads' Nyquist frequency), and the 50 Hz samples alias it: the trapezoid of the
+        samples misses each step's true velocity change by 1.4–1.7 m/s² RMS, against
+        0.43–0.56 m/s² on the rigid mount (world x and z, Velcro training seeds 1–3 against
+        the board's true velocity). The error is not white: most of the velocity error it
+        leaves is below 4 Hz (the up error of the defaults: 0.07–0.08 m/s RMS below 1 Hz of
+        0.10–0.11 in all), so it acts as an accelerometer bias that wanders within seconds.
+        Hence a bias random walk 300 times the defaults' and 5× their white noise; the flat
+        ground is trusted more (5 mm), as the legs now carry more of the tilt. Chosen on the
+        Velcro training seeds 0–3 (30 s ``cheetah_run``, seed_2012 IMU at 50 Hz,
+        ``scratch/legged_variant_params.py``): forward RMSE 0.082 → 0.073 m/s, up 0.108 →
+        0.068 m/s, body pitch 1.34° → 1.06°, velocity NEES in its band 60 % → 91 %. On the
+        rigid mount the defaults are better (velocity NEES 80 % against 70–76 % with bias
+        random walks of 0.03–0.3).
+        """
+        base: dict[str, float] = {
+            "accel_bias_rw_mps2_sqrt_s": 0.3,
+            "accel_noise_mps2_sqrt_hz": 0.1,
+            "flat_ground_m": 0.005,
         }
         base.update(overrides)
         return cls(**base)
