@@ -15,6 +15,8 @@ profile: a profile fitted on the Velcro training seeds did not help, forward 0.0
 m/s held out). Both measured 2026-12-18 with the defaults of that afternoon.
 ``legged_table_results_drift.json``: the rigid robot at 50 Hz with the stance-drift test on
 (``drift_gate`` 9, the default since the evening of 2026-12-18; ``--rates 50``).
+``legged_table_results_velcro_soft.json``: the Velcro robot with the row
+``commanded+profile+soft_mount`` (``LeggedEkfParams.soft_mount``, the night of 2026-12-18).
 """
 
 from __future__ import annotations
@@ -61,6 +63,7 @@ METRICS = (
 INPUT_SETS = {
     "commanded": dict(inputs="commanded", touch=False, profile=False),
     "commanded+profile": dict(inputs="commanded", touch=False, profile=True),
+    "commanded+profile+soft_mount": dict(inputs="commanded", touch=False, profile=True, soft=True),
     "encoders": dict(inputs="encoders", touch=False, profile=False),
     "encoders+touch": dict(inputs="encoders", touch=True, profile=False),
 }
@@ -74,6 +77,8 @@ def rows_for_seed(seed: int, rate_hz: float, profile: DeflectionProfile, run=Non
         enc = cfg["inputs"] == "encoders"
         contact = ContactParams.for_encoders() if enc else ContactParams()
         params = LeggedEkfParams.encoders() if enc else LeggedEkfParams()
+        if cfg.get("soft"):
+            params = LeggedEkfParams.soft_mount()
         inp = prepare(
             run,
             inputs=cfg["inputs"],

@@ -235,3 +235,32 @@ def test_simulated_trot_encoders_beat_commanded(trot_run) -> None:
         profile=DeflectionProfile.load(str(_PROFILE)),
     )  # fmt: skip
     assert s["fwd_rmse"] < _scores(res, sens, run_legged(imu, cmd))["fwd_rmse"]
+
+
+@pytest.fixture(scope="module")
+def velcro_trot_run():
+    """The same held-out seed on the Velcro mount (the ``cheetah_run`` default)."""
+    res = run_scenario("cheetah_run", seed=9, duration_s=12.0, variant="velcro")
+    sens = simulate_sensors(res, mocap=False)
+    log = replay_controller(9, res.preset, 12.0, res.world.dt_s)
+    return res, sens, log
+
+
+def test_soft_mount_tuning_beats_the_defaults_on_the_velcro_robot(velcro_trot_run) -> None:
+    """``LeggedEkfParams.soft_mount`` on the Velcro robot, commanded angles + profile.
+
+    Measured on 12 s runs, seed_2012 IMU at 50 Hz, seeds 8–13 (2026-12-18 night): forward
+    RMSE 0.057–0.072 m/s (seed 9: 0.061), up 0.060–0.070 (0.069), pitch 0.89–1.19° (1.05),
+    against the rigid-mount defaults' 0.065–0.107, 0.085–0.186 and 1.22–3.08° (seed 9: 0.067,
+    0.145, 1.46°). The bounds sit ≈ 15 % above the worst seed.
+    """
+    res, sens, log = velcro_trot_run
+    imu = sens.imu.imu
+    legs = leg_inputs_from_commands(
+        imu.t_s, log.t_s, log.command_rad, log.phase_rad, log.amplitude, _DESC,
+        profile=DeflectionProfile.load(str(_PROFILE)),
+    )  # fmt: skip
+    soft = _scores(res, sens, run_legged(imu, legs, LeggedEkfParams.soft_mount()))
+    base = _scores(res, sens, run_legged(imu, legs))
+    assert soft["fwd_rmse"] < 0.083 and soft["up_rmse"] < 0.080 and soft["pitch_rmse"] < 1.37
+    assert soft["up_rmse"] < base["up_rmse"] and soft["pitch_rmse"] < base["pitch_rmse"]
