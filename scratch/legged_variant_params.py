@@ -43,6 +43,7 @@ def main() -> None:
     ap.add_argument("--variant", default="velcro")
     ap.add_argument("--cand", nargs="*", default=[])
     ap.add_argument("--json", default=None)
+    ap.add_argument("--encoders", action="store_true", help="encoders (0.5°) + touch sensors")
     args = ap.parse_args()
     os.environ["TROTLAB_LEGGED_VARIANT"] = args.variant
     prof = DeflectionProfile.load(str(PROFILE_PATH))
@@ -50,9 +51,12 @@ def main() -> None:
     rows: dict[str, dict[str, dict[str, float]]] = {c: {} for c in cands}
     for seed in args.seeds:
         run = simulate(seed, 30.0)
-        inp = prepare(run, profile=prof, contact=ContactParams())
+        if args.encoders:
+            inp = prepare(run, inputs="encoders", touch=True, contact=ContactParams.for_encoders())
+        else:
+            inp = prepare(run, profile=prof, contact=ContactParams())
         for name, over in cands.items():
-            p = LeggedEkfParams().replace(**over)
+            p = (LeggedEkfParams.encoders() if args.encoders else LeggedEkfParams()).replace(**over)
             res = LeggedEkf(p).run(inp.gyro, inp.accel, inp.dt, inp.joints, inp.trust, t_s=inp.t_s)
             t_own = np.where(np.isfinite(res.t_s), res.t_s, inp.t_s)
             own = dataclasses.replace(inp, t_true_s=t_own)
