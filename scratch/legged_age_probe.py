@@ -3,7 +3,7 @@
 True age of a read's sample = latency + (read time − latency − chip clock start) mod period,
 from the IMU's seed_info chip phases; the filter's estimate less its DLPF group delay.
 
-    TROTLAB_LEGGED_CACHE=/tmp/legged_cache PYTHONPATH=. python -m scratch.legged_age_probe --seeds 0 1
+    TROTLAB_LEGGED_CACHE=/tmp/c PYTHONPATH=. python -m scratch.legged_age_probe --seeds 0 1
 """
 
 from __future__ import annotations
@@ -18,8 +18,8 @@ from estimation.legged.filter import LeggedEkf
 from estimation.legged.joints import DeflectionProfile
 from estimation.legged.params import LeggedEkfParams, lowpass_group_delay_s
 
-from .legged_data import sensors, simulate
 from .fit_deflection import OUT as PROFILE_PATH
+from .legged_data import sensors, simulate
 from .legged_eval import imu_params, prepare, score
 
 
@@ -59,7 +59,8 @@ def main() -> None:
             prm = prm.replace(
                 gyro_fixed_delay_s=float(np.median(ag[k])) - 0.01 + lowpass_group_delay_s(256.0),
                 accel_fixed_delay_s=float(np.median(aa[k])) - 0.01 + lowpass_group_delay_s(37.0),
-                delay_fixed_sigma_s=0.0, delay_phase_sigma=0.0,
+                delay_fixed_sigma_s=0.0,
+                delay_phase_sigma=0.0,
             )
         res = LeggedEkf(prm).run(inp.gyro, inp.accel, inp.dt, inp.joints, inp.trust, t_s=inp.t_s)
         own = dataclasses.replace(inp, t_true_s=np.where(np.isfinite(res.t_s), res.t_s, inp.t_s))
@@ -68,11 +69,11 @@ def main() -> None:
         s = score(own, run, res.v_w_mps, res.q_wb, res.q_ws, res.cov_v)
         k = inp.t_s > 5.0
         print(
-            f"seed {seed}: gyro age true {np.median(ag[k])*1e3:.2f} (p5-95 "
-            f"{np.percentile(ag[k],5)*1e3:.1f}-{np.percentile(ag[k],95)*1e3:.1f}) est "
-            f"{np.nanmedian(eg[k])*1e3:.2f} ms | accel true {np.median(aa[k])*1e3:.2f} (p5-95 "
-            f"{np.percentile(aa[k],5)*1e3:.1f}-{np.percentile(aa[k],95)*1e3:.1f}) est "
-            f"{np.nanmedian(ea[k])*1e3:.2f} ms | body pitch {s['body_pitch_rmse_deg']:.3f} "
+            f"seed {seed}: gyro age true {np.median(ag[k]) * 1e3:.2f} (p5-95 "
+            f"{np.percentile(ag[k], 5) * 1e3:.1f}-{np.percentile(ag[k], 95) * 1e3:.1f}) est "
+            f"{np.nanmedian(eg[k]) * 1e3:.2f} ms | accel true {np.median(aa[k]) * 1e3:.2f} (p5-95 "
+            f"{np.percentile(aa[k], 5) * 1e3:.1f}-{np.percentile(aa[k], 95) * 1e3:.1f}) est "
+            f"{np.nanmedian(ea[k]) * 1e3:.2f} ms | body pitch {s['body_pitch_rmse_deg']:.3f} "
             f"roll {s['body_roll_rmse_deg']:.3f}",
             flush=True,
         )

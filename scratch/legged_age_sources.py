@@ -4,7 +4,7 @@ The filter gets the true joint angles (no noise) plus the commanded-angle model'
 (commanded + profile − true) on a subset of joints: none, hips, knees, all (= commanded).
 Commanded-angle parameters and contact windows throughout. Training seeds only.
 
-    TROTLAB_LEGGED_CACHE=/tmp/legged_cache PYTHONPATH=. python -m scratch.legged_age_sources --seeds 1 2 3
+    TROTLAB_LEGGED_CACHE=/tmp/c PYTHONPATH=. python -m scratch.legged_age_sources --seeds 1 2 3
 """
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ def main() -> None:
     args = ap.parse_args()
     desc = load_robot_description()
     prof = DeflectionProfile.load(str(PROFILE_PATH))
-    prm = LeggedEkfParams().replace(**{k: float(v) for k, v in (a.split('=') for a in args.set)})
+    prm = LeggedEkfParams().replace(**{k: float(v) for k, v in (a.split("=") for a in args.set)})
     for seed in args.seeds:
         run = simulate(seed)
         inp = prepare(run, profile=prof)
@@ -51,12 +51,15 @@ def main() -> None:
         resid = inp.joints - q_true
         ag, aa = true_ages(run)
         k = inp.t_s > 5.0
-        line = [f"seed {seed} (true gyro {np.median(ag[k])*1e3:.1f} accel {np.median(aa[k])*1e3:.1f} ms):"]
+        g_ms, a_ms = np.median(ag[k]) * 1e3, np.median(aa[k]) * 1e3
+        line = [f"seed {seed} (true gyro {g_ms:.1f} accel {a_ms:.1f} ms):"]
         for name, m in MASKS.items():
             j = q_true.copy()
             j[:, m] += resid[:, m]
             res = LeggedEkf(prm).run(inp.gyro, inp.accel, inp.dt, j, inp.trust, t_s=inp.t_s)
-            own = dataclasses.replace(inp, t_true_s=np.where(np.isfinite(res.t_s), res.t_s, inp.t_s))
+            own = dataclasses.replace(
+                inp, t_true_s=np.where(np.isfinite(res.t_s), res.t_s, inp.t_s)
+            )
             s = score(own, run, res.v_w_mps, res.q_wb, res.q_ws, res.cov_v)
             eg = np.nanmedian((res.gyro_delay_s - lowpass_group_delay_s(256.0))[k]) * 1e3
             ea = np.nanmedian((res.age_s - lowpass_group_delay_s(37.0))[k]) * 1e3

@@ -17,7 +17,7 @@ import numpy as np
 import sim.closed_loop.run as clrun
 from sim.scenarios.trot import trot_world as _trot_world
 
-from .legged_slope_probe import heading_speed, true_foot_forward
+from .legged_slope_probe import true_foot_forward
 
 
 def main() -> None:
@@ -51,7 +51,8 @@ def main() -> None:
             vs = [np.median(vf[sel[:, None] & c]) for sel in (slope, flat)]
             print(
                 f"impratio {imp:g} seed {seed}: stance foot fwd speed slope {vs[0]:+.4f} "
-                f"flat {vs[1]:+.4f} m/s; scores {res.scores}", flush=True,
+                f"flat {vs[1]:+.4f} m/s; scores {res.scores}",
+                flush=True,
             )
 
 

@@ -1,4 +1,4 @@
-"""SCRATCH: where the in-loop legged filter's forward-speed bias on speed_steps comes from, per section.
+"""SCRATCH: where the in-loop legged filter's forward-speed bias on speed_steps comes from.
 
 On a truth-fed ``speed_steps`` run, offline with the same IMU draws and controller frames:
 the filter's forward-speed bias on the flat start, the 6° section and the flat payload part
@@ -14,7 +14,6 @@ import argparse
 
 import numpy as np
 
-from estimation.conventions import quat_to_mat
 from estimation.estimators.legged import DEFAULT_PROFILE
 from estimation.legged.contact import ContactParams
 from estimation.legged.description import load_robot_description
