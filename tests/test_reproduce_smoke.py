@@ -58,10 +58,12 @@ def test_reproduce_quick_end_to_end(tmp_path, capsys: pytest.CaptureFixture[str]
     )
     md = (out / "report.md").read_text(encoding="utf-8")
     page = (out / "report.html").read_text(encoding="utf-8")
-    for title in ("Table 3.1", "Table 6.2", "Table 6.3", "Table 6.4", "What differs"):
+    for title in ("Table 3.1", "Table 6.2", "Table 6.3", "Table 6.4", "What differs",
+                  "Beyond the report"):  # fmt: skip
         assert title in md and title in page
     figs = sorted((out / "figures").glob("*.png"))
-    assert len(figs) == 9  # the report's eight and the IMU-mount spectrum (issue 10)
+    # The report's eight, the IMU-mount spectrum (issue 10), the legged filters' speed (11).
+    assert len(figs) == 10
     for fig in figs:
         assert fig.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and fig.stat().st_size > 10_000
         assert f"figures/{fig.name}" in md
@@ -69,6 +71,16 @@ def test_reproduce_quick_end_to_end(tmp_path, capsys: pytest.CaptureFixture[str]
     assert summary["meta"]["seed"] == 3 and summary["meta"]["quick"] is True
     assert summary["orient_run"]["ekf_rmse_deg"] == doc["orient_run"]["ekf_rmse_deg"]
     assert not list(out.glob("*.partial"))
+    # Beyond the report: per cheetah_run the report's chain, then the two legged filters,
+    # whose speed no longer drifts (the report's integration ends ≈ 0.8 m/s off here).
+    assert [r["run"] for r in doc["beyond"]] == [f"cheetah_run{i + 1}" for i in range(3)]
+    for run in doc["beyond"]:
+        report, *legged = run["rows"]
+        assert [r["estimator"] for r in legged] == ["legged", "legged_soft_mount"]
+        assert report["up_speed_rmse_mps"] is None  # the report integrated forward only
+        for r in legged:
+            assert r["forward_speed_rmse_mps"] < 0.2 * report["forward_speed_rmse_mps"]
+            assert r["end_error_mps"] < 0.1 and r["pitch_rmse_deg"] < report["pitch_rmse_deg"]
 
 
 def test_reproduce_bad_output_is_an_input_error(tmp_path, capsys) -> None:

@@ -40,6 +40,7 @@ def _tables_json(summary: Any) -> dict[str, Any]:
         "table_6_4_vs_truth": summary.table_6_4_truth,
         "gyro_bias": summary.gyro_bias,
         "speed": summary.speed,
+        "beyond": summary.beyond,
         "gyro_error_sources": summary.gyro_error_sources,
         "sensor": summary.sensor,
         "claims": [c.as_dict() for c in evaluate_claims(summary)],

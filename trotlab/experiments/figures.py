@@ -32,6 +32,7 @@ _DPI = 110
 _REF = {"color": "black", "lw": 1.4}
 _IMU = {"color": "tab:red", "lw": 1.0}
 _TRUTH = {"color": "tab:green", "lw": 1.0, "ls": "--"}
+_LEGGED_COLOURS = ("tab:blue", "tab:purple", "tab:orange")
 
 
 def _save(fig: Figure, path: str | Path) -> Path:
@@ -307,6 +308,36 @@ def plot_speed(
     ax.legend(fontsize=8)
     ref = "MoCap" if mocap_mps is not None else "truth"
     fig.suptitle(f"Speed by integration of the filtered acceleration vs {ref} (cf. Fig. 6.9)")
+    return _save(fig, path)
+
+
+def plot_speed_beyond(
+    path: str | Path,
+    t_s: ArrayLike,
+    integrated_mps: ArrayLike,
+    truth: tuple[ArrayLike, ArrayLike],
+    legged: Mapping[str, tuple[ArrayLike, ArrayLike]],
+) -> Path:
+    """Figure 6.9 beyond the report: the integrated speed and the legged filters' vs truth.
+
+    Args:
+        path: output PNG.
+        t_s: (N,) IMU stamps, s; ``integrated_mps`` (N,) the report's speed at them, m/s.
+        truth: (times, forward speeds) of the true trunk, s and m/s.
+        legged: name → (times (M,), forward speeds (M,)) of each legged filter.
+    """
+    t = _a(t_s)
+    fig = Figure(figsize=(10, 3.8))
+    ax = fig.subplots()
+    ax.plot(_a(truth[0]), _a(truth[1]), label="truth (trunk)", **_TRUTH)
+    ax.plot(t, _a(integrated_mps), label="report: IMU, integrated", **_IMU)
+    for i, (name, (tl, v)) in enumerate(legged.items()):
+        ax.plot(_a(tl), _a(v), label=name, lw=1.0, color=_LEGGED_COLOURS[i % len(_LEGGED_COLOURS)])
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("forward speed (m/s)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.suptitle("Forward speed: the report's integration and the legged-inertial filter")
     return _save(fig, path)
 
 

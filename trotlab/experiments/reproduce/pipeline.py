@@ -15,7 +15,8 @@ seed with :class:`numpy.random.SeedSequence` ``spawn``, in the fixed order of
    three chains (Table 6.2), gravity compensation, forward acceleration filters (Table 6.3,
    against MoCap as the report and against truth), unfiltered Y vs Z (Table 6.4), speed by
    integration (Figure 6.9); cheetah_run1 again on the rigid model: the mount's spectrum and
-   touchdown transients (:mod:`.mount`).
+   touchdown transients (:mod:`.mount`); beyond the report, the legged-inertial filter on
+   every cheetah_run (:mod:`.beyond`).
 5. Diagnostics the report could not make: gyro-only error per IMU error group, each filter's
    gain at the trot frequency, the MoCap reference's own error, the accelerometer's own lag;
    with ``ablations`` the report's further work (:mod:`.ablations`).
@@ -36,6 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .ablations import run_ablations
+from .beyond import BeyondTraces, analyse_beyond
 from .calibration import CalibrationStep, step_calibration, step_gyro_bias
 from .cheetah import CheetahAnalysis, CheetahTraces, Processing, analyse_cheetah_run
 from .config import STREAMS, ReproduceConfig
@@ -62,12 +64,14 @@ class ReproductionTraces:
         cheetah: cheetah_run1's arrays (Figs. 6.3, 6.4, 6.6–6.9).
         mount: cheetah_run1's accelerometer spectra and touchdown transients, default model
             and rigid.
+        beyond: cheetah_run1's forward speeds with the legged filters (beyond the report).
     """
 
     calibration_residuals: dict[str, FloatArray]
     orient: OrientTraces
     cheetah: CheetahTraces
     mount: MountTraces
+    beyond: BeyondTraces | None = None
 
 
 @dataclass(frozen=True)
@@ -181,6 +185,8 @@ def run_reproduction(
     orient_run, orient, presets = _orient(ctx, proc)
     runs, cheetah = _cheetah(ctx, proc, orient.q_sm, orient_run.q_sm_true)
     mount, mount_traces = _mount(ctx, runs[0])
+    ctx.tick("beyond the report: the legged filter on the cheetah_runs")
+    beyond = [analyse_beyond(r, c) for r, c in zip(runs, cheetah, strict=True)]
     ctx.tick("gyro error sources (orient_run, cheetah_run1)")
     sources = {
         "orient_run": gyro_error_sources(orient_run, device, gyro_bias),
@@ -202,6 +208,9 @@ def run_reproduction(
         sensor=sensor_assumptions(device),
         ablations=ablations,
         mount=mount,
+        beyond=tuple(b[0] for b in beyond),
     )
-    traces = ReproductionTraces(cal.residuals, orient.traces, cheetah[0].traces, mount_traces)
+    traces = ReproductionTraces(
+        cal.residuals, orient.traces, cheetah[0].traces, mount_traces, beyond[0][1]
+    )
     return Reproduction(summary, traces)

@@ -20,6 +20,7 @@ from ..document import Block, write_report, write_text_atomic
 from ..figures_mount import plot_mount_spectrum
 from . import published, tables
 from .ablation_tables import ablation_accel_table, ablation_table, gyro_error_sources_table
+from .beyond_tables import beyond_table
 from .claims import evaluate_claims
 from .differs import what_differs
 from .mount_tables import alignment_table, mount_table
@@ -179,6 +180,15 @@ def make_figures(rep: Reproduction, fig_dir: Path) -> dict[str, Path]:
     out["speed"] = figures.plot_speed(
         fig_dir / "fig6_9_speed.png", c1.t_s, c1.v_int, c1.v_ref, c1.v_true
     )
+    if tr.beyond is not None:
+        bt = tr.beyond
+        out["beyond_speed"] = figures.plot_speed_beyond(
+            fig_dir / "beyond_speed.png",
+            bt.t_s,
+            bt.integrated_mps,
+            (bt.truth_t_s, bt.truth_mps),
+            bt.legged,
+        )
     if tr.mount.spectra:
         out["mount"] = plot_mount_spectrum(
             fig_dir / "mount_spectrum.png", tr.mount.spectra, tr.mount.transients,
@@ -320,6 +330,26 @@ def _ablations(s: ReproductionSummary) -> list[Block]:
     ]
 
 
+def _beyond(s: ReproductionSummary, fig_rel: Mapping[str, str]) -> list[Block]:
+    """The legged-inertial filter beside the report's chain (issue 11)."""
+    if not s.beyond:
+        return []
+    b = [
+        Block("h2", "9. Beyond the report: instantaneous attitude and speed"),
+        Block(
+            "p",
+            "The report's goal was the instantaneous roll, pitch, forward and upward speed of "
+            "the trotting robot (§1). Its integrated speed drifts (section 6). The legged-"
+            "inertial filter adds what the robot already knows — the servo commands, the CPG "
+            "phase and the leg geometry — to the same IMU samples. `legged_soft_mount` is its "
+            "tuning for an IMU on a compliant pad (the default robot's Velcro mount).",
+        ),
+        Block("table", table=beyond_table(s.beyond)),
+    ]
+    _img(b, fig_rel, "beyond_speed", "Forward speed with the legged filters (cf. Fig. 6.9)")
+    return b
+
+
 def build_blocks(summary: ReproductionSummary, fig_rel: Mapping[str, str]) -> list[Block]:
     """The report's blocks from the summary and the relative figure paths."""
     return [
@@ -329,6 +359,7 @@ def build_blocks(summary: ReproductionSummary, fig_rel: Mapping[str, str]) -> li
         *_cheetah(summary, fig_rel),
         *_mount(summary, fig_rel),
         *_ablations(summary),
+        *_beyond(summary, fig_rel),
         Block("h2", "Reproducibility"),
         Block(
             "p",

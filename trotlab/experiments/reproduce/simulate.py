@@ -15,7 +15,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from estimation.types import ImuSeries, MocapSeries, TruthSeries
+from estimation.types import ControlSeries, ImuSeries, MocapSeries, TruthSeries
+from sim.control_replay import control_series
 from sim.imu import simulate_imu as _simulate_imu
 from sim.mocap import MocapParams
 from sim.mocap import simulate_mocap as _simulate_mocap
@@ -46,6 +47,8 @@ class SimRun:
         imu_state: the IMU model's internal error state (true calibration, biases).
         imu_seq: seed sequence of the IMU's generator (reused for paired ablations).
         imu_params: the ``ImuParams`` the IMU series was simulated with.
+        control: the controller's commands and CPG phase of a trotting run (what
+            ``trotlab simulate`` logs as ``/control/block``), None for the hand-held runs.
     """
 
     name: str
@@ -61,6 +64,7 @@ class SimRun:
     imu_state: Any = None
     imu_seq: Any = None
     imu_params: Any = None
+    control: ControlSeries | None = None
 
 
 def _int_seed(seq: np.random.SeedSequence) -> int:
@@ -69,14 +73,14 @@ def _int_seed(seq: np.random.SeedSequence) -> int:
 
 def _truth(
     scenario: str, seed: int, duration: Any, rng: np.random.Generator, variant: str | None
-) -> tuple[TruthSeries, float, float, list[dict[str, Any]]]:
-    """``(truth, stand_s, gait_hz, segments)``; ``duration`` is the run length, or for
-    ``static_bias`` the pair (number of still recordings, length of each); ``variant``: the
-    trotting robot's model (None: ``cheetah_run``'s default)."""
+) -> tuple[TruthSeries, float, float, list[dict[str, Any]], ControlSeries | None]:
+    """``(truth, stand_s, gait_hz, segments, control)``; ``duration`` is the run length, or
+    for ``static_bias`` the pair (number of still recordings, length of each); ``variant``:
+    the trotting robot's model (None: ``cheetah_run``'s default)."""
     if scenario == "cheetah_run":
         res = run_scenario("cheetah_run", seed=int(seed), duration_s=duration, variant=variant)
         cpg = res.preset.cpg
-        return res.truth, float(cpg.stand_s), float(cpg.frequency_hz), []
+        return res.truth, float(cpg.stand_s), float(cpg.frequency_hz), [], control_series(res)
     fn = HANDHELD_SCENARIOS[scenario]
     if scenario == "six_position":
         run = fn(rng)
@@ -85,7 +89,7 @@ def _truth(
         run = fn(rng, n_recordings=int(n), record_s=float(record_s))
     else:
         run = fn(rng, duration_s=duration)
-    return run.truth, 0.0, 0.0, list(run.segments)
+    return run.truth, 0.0, 0.0, list(run.segments), None
 
 
 @functools.cache
@@ -136,14 +140,14 @@ def simulate_run(
     s_truth, s_imu, s_mocap = seq.spawn(3)
     seed = _int_seed(s_truth)
     rng = np.random.default_rng(s_truth)
-    truth, stand, gait, segments = _truth(scenario, seed, duration, rng, variant)
+    truth, stand, gait, segments, control = _truth(scenario, seed, duration, rng, variant)
     res = _simulate_imu(truth, device, np.random.default_rng(s_imu))
     mocap, offset, q_sm = None, 0.0, None
     if with_mocap:
         mocap, offset, q_sm = _mocap(truth, np.random.default_rng(s_mocap), mocap_q_sm)
     return SimRun(
         name or scenario, truth, res.imu, mocap, offset, q_sm, stand, gait, seed, segments,
-        res.state, s_imu, device,
+        res.state, s_imu, device, control,
     )  # fmt: skip
 
 

@@ -12,6 +12,7 @@ from typing import Any
 
 from estimation.serialization import dumps_json
 
+from .beyond import BeyondResult
 from .results import (
     AblationRow,
     AxisBias,
@@ -165,7 +166,8 @@ class ReproductionSummary:
     ``orient_ekf_presets``: other EKF tunings on orient_run; ``q_tuning``: Figure 6.4's
     comparison on cheetah_run1; ``mount``: the IMU mount's signature on cheetah_run1 (default
     model and rigid); ``alignment_shifts``: Tables 6.3/6.4 against a MoCap aligned off by a
-    few tens of ms, or with the IMU's time base a percent or two off.
+    few tens of ms, or with the IMU's time base a percent or two off; ``beyond``: per
+    cheetah_run, the report's chain beside the legged-inertial filters (:mod:`.beyond`).
     """
 
     meta: RunMeta
@@ -195,6 +197,7 @@ class ReproductionSummary:
     ablations: tuple[AblationRow, ...]
     mount: MountResult | None = None
     alignment_shifts: tuple[ShiftedStats, ...] = ()
+    beyond: tuple[BeyondResult, ...] = ()
 
     def ablation(self, name: str) -> AblationRow | None:
         """The ablation row called ``name`` (None without ablations)."""
@@ -261,6 +264,7 @@ def summarise(
     sensor: SensorAssumptions,
     ablations: Sequence[AblationRow],
     mount: MountResult | None = None,
+    beyond: Sequence[BeyondResult] = (),
 ) -> ReproductionSummary:
     """Every step's result and the means over the cheetah_runs in one object."""
     return ReproductionSummary(
@@ -292,6 +296,7 @@ def summarise(
         y_corr_truth_no_delay=tuple(c.y_corr_truth_no_delay for c in cheetah),
         ablations=tuple(ablations),
         mount=mount,
+        beyond=tuple(beyond),
         alignment_shifts=_shifted_stats(cheetah),
     )
 
