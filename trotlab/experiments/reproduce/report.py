@@ -342,7 +342,10 @@ def _beyond(s: ReproductionSummary, fig_rel: Mapping[str, str]) -> list[Block]:
             "the trotting robot (§1). Its integrated speed drifts (section 6). The legged-"
             "inertial filter adds what the robot already knows — the servo commands, the CPG "
             "phase and the leg geometry — to the same IMU samples. `legged_soft_mount` is its "
-            "tuning for an IMU on a compliant pad (the default robot's Velcro mount).",
+            "tuning for an IMU on a compliant pad (the default robot's Velcro mount). It needs "
+            "the IMU's true sample times: stamped by sample index (`--imu report_2012`), the "
+            "IMU's clock drifts against the controller's and the legged rows lose most of "
+            "their advantage.",
         ),
         Block("table", table=beyond_table(s.beyond)),
     ]
