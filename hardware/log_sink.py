@@ -14,11 +14,12 @@ from estimation.types import SampleFlag, flag_names, slice_series
 from . import codec
 from . import registers as reg
 from .config import ImuConfig
+from .control_link import ControlFrame, ControlReceiver, frames_to_series
 from .reader import Rmg146Reader
 from .reading import ImuReading, apply_backfill
 from .recorder import LiveEstimate
 
-__all__ = ["LIVE_ESTIMATE_NAME", "METADATA_HARDWARE", "LogSink"]
+__all__ = ["CONTROL_BLOCK_ROWS", "LIVE_ESTIMATE_NAME", "METADATA_HARDWARE", "LogSink"]
 
 LIVE_ESTIMATE_NAME = "ekf_live"  # /estimate/ekf_live
 METADATA_HARDWARE = "trotlab.hardware"  # fault counters and per-sample fault events
@@ -35,6 +36,7 @@ _EVENT_FLAGS = (
     | SampleFlag.REINIT
 )
 _MAX_EVENTS = 100_000
+CONTROL_BLOCK_ROWS = 1000  # servo frames per /control/block message (10 s at 100 Hz)
 
 
 def chip_settings(
@@ -99,6 +101,9 @@ class LogSink:
         t0_ns: host time of t = 0 (ns).
         truth: ground truth of a fake run on the same clock, or ``None``.
         reader: the reader, for its counters at close.
+        control: the controller link whose frames :meth:`write_control` gets, for its servo
+            names and counters; its frames go to ``/control/block`` in blocks of
+            :data:`CONTROL_BLOCK_ROWS` (the rest at close, or when the recording aborts).
     """
 
     def __init__(
@@ -110,8 +115,12 @@ class LogSink:
         t0_ns: int,
         truth: Any = None,
         reader: Rmg146Reader | None = None,
+        control: ControlReceiver | None = None,
     ) -> None:
         self.writer = LogWriter(path, metadata=metadata, live=True)
+        self.control = control
+        self._frames: list[ControlFrame] = []
+        self.control_before_start = 0
         self.t0_ns = int(t0_ns)
         self.truth = truth
         self.reader = reader
@@ -143,6 +152,21 @@ class LogSink:
         self._held.append((reading, estimate))
         while len(self._held) > self.depth:
             self._write(*self._held.popleft())
+
+    def write_control(self, frames: list[ControlFrame]) -> None:
+        """See :class:`hardware.recorder.SampleSink`; frames sent before the log's t = 0 (the
+        recording had not started) are counted, not logged."""
+        kept = [f for f in frames if f.stamp_ns >= self.t0_ns]
+        self.control_before_start += len(frames) - len(kept)
+        self._frames.extend(kept)
+        if len(self._frames) >= CONTROL_BLOCK_ROWS:
+            self._flush_control()
+
+    def _flush_control(self) -> None:
+        if self._frames and self.control is not None:
+            frames, self._frames = self._frames, []
+            series = frames_to_series(frames, self.t0_ns, self.control.servo_names)
+            self.writer.write_control_series(series)
 
     def _write(self, reading: ImuReading, estimate: LiveEstimate | None) -> None:
         w = self.writer
@@ -184,6 +208,7 @@ class LogSink:
         try:
             while self._held:
                 self._write(*self._held.popleft())
+            self._flush_control()
             if self.truth is not None and self._t_first is not None and self._t_last is not None:
                 t = self.truth.t_s
                 keep = (t >= self._t_first - 0.1) & (t <= self._t_last + 0.1)
@@ -198,6 +223,14 @@ class LogSink:
                     "events": self.events,
                     "events_truncated": len(self.events) >= _MAX_EVENTS,
                     "backfill_missed": self.backfill_missed,
+                    **(
+                        {
+                            "control": self.control.stats.to_dict()
+                            | {"before_start": self.control_before_start}
+                        }
+                        if self.control is not None
+                        else {}
+                    ),
                 },
             )
         except BaseException as exc:
@@ -212,5 +245,6 @@ class LogSink:
         try:
             while self._held:
                 self._write(*self._held.popleft())
+            self._flush_control()
         finally:
             self.writer.abort(reason)

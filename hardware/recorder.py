@@ -6,9 +6,11 @@ overruns its slot delays only itself, and slots that passed entirely without a r
 drops (the schedule jumps forward instead of bursting to catch up). The sample stamp is the
 reader's host time right after the gyro read; its lateness against the slot is the jitter.
 
-Samples go to a *sink* (:class:`SampleSink`): ``write_sample(reading, estimate)`` and
-``close()``. The MCAP sink (:class:`hardware.log_sink.LogSink`) plugs in there; :class:`MemorySink`
-keeps everything in lists for tests and benchmarks. With ``estimator`` set, the streaming
+Samples go to a *sink* (:class:`SampleSink`): ``write_sample(reading, estimate)``,
+``write_control(frames)`` (the servo frames the controller sent over
+:mod:`hardware.control_link`, drained after each sample) and ``close()``. The MCAP sink
+(:class:`hardware.log_sink.LogSink`) plugs in there; :class:`MemorySink` keeps everything in
+lists for tests and benchmarks. With ``estimator`` set, the streaming
 attitude EKF runs inside the loop and each estimate is passed along with its sample.
 
 SIGINT/SIGTERM (see :func:`install_stop_signals`) only set a flag; the loop finishes the sample in
@@ -35,6 +37,7 @@ from numpy.typing import NDArray
 from estimation.estimators.base import StreamingFilter
 from estimation.logio._logfile import stop_reason
 
+from .control_link import ControlFrame, ControlReceiver
 from .reader import Rmg146Reader
 from .reading import ImuReading
 
@@ -63,6 +66,10 @@ class SampleSink(Protocol):
         """Store one sample (and the filter output for it, if any)."""
         ...
 
+    def write_control(self, frames: list[ControlFrame]) -> None:
+        """Store servo frames the controller sent (:mod:`hardware.control_link`)."""
+        ...
+
     def close(self) -> None:
         """Finish the log; must leave a complete, valid file."""
         ...
@@ -79,6 +86,7 @@ class MemorySink:
 
     readings: list[ImuReading] = field(default_factory=list)
     estimates: list[LiveEstimate | None] = field(default_factory=list)
+    control: list[ControlFrame] = field(default_factory=list)
     closed: bool = False
     aborted: str | None = None
 
@@ -86,6 +94,10 @@ class MemorySink:
         """See :class:`SampleSink`."""
         self.readings.append(reading)
         self.estimates.append(estimate)
+
+    def write_control(self, frames: list[ControlFrame]) -> None:
+        """See :class:`SampleSink`."""
+        self.control.extend(frames)
 
     def close(self) -> None:
         """See :class:`SampleSink`."""
@@ -155,6 +167,8 @@ class Recorder:
         on_status: called about every ``status_interval_s`` with the latest sample and estimate
             (the CLI prints the attitude from it).
         status_interval_s: period of ``on_status`` (s).
+        control: the controller link, drained after every sample (and once more at the end)
+            into the sink, or ``None``.
     """
 
     def __init__(
@@ -170,6 +184,7 @@ class Recorder:
         sleep: Callable[[float], None] = time.sleep,
         on_status: Callable[[ImuReading, LiveEstimate | None], None] | None = None,
         status_interval_s: float = 0.5,
+        control: ControlReceiver | None = None,
     ) -> None:
         self.reader = reader
         self.sink = sink
@@ -181,6 +196,7 @@ class Recorder:
         self.sleep = sleep
         self.on_status = on_status
         self.status_interval_s = status_interval_s
+        self.control = control
         self._stop = False
         self._stopped_by = "duration"
 
@@ -204,6 +220,12 @@ class Recorder:
             gyro_bias_rad_s=np.asarray(est.gyro_bias_rad_s, dtype=np.float64),
             latency_ns=self.clock_ns() - reading.stamp_ns,
         )
+
+    def _drain_control(self) -> None:
+        if self.control is not None:
+            frames = self.control.poll()
+            if frames:
+                self.sink.write_control(frames)
 
     def run(self) -> RecordingStats:
         """Record until the duration, the sample limit or a stop request, then close the sink;
@@ -236,6 +258,7 @@ class Recorder:
                 if not reading.gyro_missing:
                     prev_gyro_stamp = reading.stamp_ns
                 self.sink.write_sample(reading, estimate)
+                self._drain_control()
                 stamps.append(reading.stamp_ns)
                 lateness.append(reading.stamp_ns - slot)
                 if estimate is not None:
@@ -259,6 +282,7 @@ class Recorder:
                     skipped = behind // period_ns
                     drops += int(skipped)
                     k += int(skipped)
+            self._drain_control()
         except BaseException as exc:
             gc.unfreeze()
             self.sink.abort(stop_reason(exc))

@@ -70,6 +70,14 @@ def register(subparsers: Any) -> None:
         default=0,
         help="SCHED_FIFO priority 1-99 for the loop on the robot (needs CAP_SYS_NICE); 0 = off",
     )
+    p.add_argument(
+        "--control-port",
+        type=int,
+        default=None,
+        metavar="PORT",
+        help="also log the servo frames the controller sends as UDP datagrams to 127.0.0.1:PORT "
+        "(/control/block, for --filter legged; format in docs/ON_THE_ROBOT.md)",
+    )
     p.add_argument("--json", action="store_true", help="print the recording statistics as JSON")
     p.add_argument("--quiet", action="store_true", help="no status line on stderr")
     add_force_option(p)
@@ -103,6 +111,17 @@ def _check_args(args: argparse.Namespace) -> None:
         )
     if args.fast and not args.fake:
         raise InputError("--fast needs --fake", "--fast", "add --fake or drop --fast")
+    if args.control_port is not None:
+        if not 0 <= args.control_port <= 65535:
+            raise InputError(
+                f"port {args.control_port}", "--control-port", "use a UDP port 0..65535"
+            )
+        if args.fast:
+            raise InputError(
+                "the controller's frames carry the host's clock, --fast runs a simulated one",
+                "--control-port",
+                "drop --fast to record the controller in real time",
+            )
     if not 0 <= args.rt_priority <= 99:
         raise InputError(f"priority {args.rt_priority}", "--rt-priority", "use 1..99, or 0 for off")
     if args.seed < 0:
@@ -254,19 +273,48 @@ def _realtime(args: argparse.Namespace, metadata: dict[str, Any]) -> None:
         sys.stderr.write(f"trotlab: warning: SCHED_FIFO refused ({refused}); normal scheduling\n")
 
 
+def _control_link(args: argparse.Namespace) -> Any:
+    """The controller link of ``--control-port`` (servo order of the robot description), or
+    None; bound before any device opens, so a port in use stops the command first."""
+    if args.control_port is None:
+        return None
+    from estimation.legged.description import load_robot_description
+    from hardware.control_link import ControlReceiver
+
+    desc = load_robot_description()
+    return ControlReceiver(tuple(desc.servo_order), len(desc.leg_names), port=args.control_port)
+
+
 def run(args: argparse.Namespace) -> int:
     """Handler of ``trotlab record``."""
     from hardware.config import load_config
+
+    _check_args(args)
+    cfg = load_config(args.config)
+    control = _control_link(args)
+    try:
+        return _record(args, cfg, control)
+    finally:
+        if control is not None:
+            control.close()
+
+
+def _record(args: argparse.Namespace, cfg: Any, control: Any) -> int:
+    """The recording itself (``control``: the controller link, or None)."""
     from hardware.log_sink import LogSink
     from hardware.reader import Rmg146Reader
     from hardware.recorder import Recorder, install_stop_signals
 
-    _check_args(args)
-    cfg = load_config(args.config)
     metadata: dict[str, Any] = {
         "source": "fake" if args.fake else "rm-g146",
         "config": cfg.to_dict(),
     }
+    if control is not None:
+        host, port = control.address
+        metadata["control_link"] = {
+            "udp": f"{host}:{port}",
+            "servo_names": list(control.servo_names),
+        }
     truth = None
     duration = args.duration
     estimator = None
@@ -299,7 +347,9 @@ def run(args: argparse.Namespace) -> int:
     metadata["t0_utc"] = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
     _realtime(args, metadata)
     claim_output(args.output, overwrite=args.force)
-    sink = LogSink(args.output, cfg, metadata, t0_ns=t0_ns, truth=truth, reader=reader)
+    sink = LogSink(
+        args.output, cfg, metadata, t0_ns=t0_ns, truth=truth, reader=reader, control=control
+    )
     recorder = Recorder(
         reader,
         sink,
@@ -309,6 +359,7 @@ def run(args: argparse.Namespace) -> int:
         clock_ns=clock_ns,
         sleep=sleep,
         on_status=_status_printer(args.quiet or args.json),
+        control=control,
     )
     with install_stop_signals(recorder):
         stats = recorder.run()
