@@ -22,6 +22,7 @@ __all__ = [
     "RAW_FLAGS_DTYPE",
     "ImuRawSeries",
     "ImuSeries",
+    "LegSensorSeries",
     "MocapSeries",
     "SampleFlag",
     "TruthSeries",
@@ -247,6 +248,46 @@ class ControlSeries:
                 ("command_rad", (len(self.servo_names),)),
                 ("phase_rad", (legs,)),
                 ("amplitude", (legs,)),
+            ),
+            where,
+        )
+        return self
+
+
+@dataclass(frozen=True)
+class LegSensorSeries:
+    """Measured leg quantities of a robot that has the sensors, one row per reading.
+
+    The Cheetah-cub has neither (RC servos, no foot sensors); a robot with joint encoders or
+    the report's "further work" foot touch sensors logs them as ``/legs/block``, and the
+    legged filter (:mod:`estimation.legged`) uses them in place of the commanded angles and
+    beside the CPG phase.
+
+    Attributes:
+        t_s: (K,) reading times, s (the IMU's clock).
+        joint_pos_rad: (K, J) measured joint angles, rad, columns in ``joint_names`` order;
+            None without encoders.
+        touch: (K, L) foot touch flags, 1 = in contact, 0 = not; None without touch sensors.
+        joint_names: the J joint names (the robot description's servo order).
+        leg_names: the L legs of the touch columns.
+    """
+
+    t_s: FloatArray
+    joint_pos_rad: FloatArray | None = None
+    touch: FloatArray | None = None
+    joint_names: tuple[str, ...] = ()
+    leg_names: tuple[str, ...] = ()
+
+    def __len__(self) -> int:
+        return int(self.t_s.shape[0])
+
+    def validate(self, where: str = "LegSensorSeries") -> LegSensorSeries:
+        _check_fields(
+            self,
+            (
+                ("t_s", ()),
+                ("joint_pos_rad", (len(self.joint_names),)),
+                ("touch", (len(self.leg_names),)),
             ),
             where,
         )

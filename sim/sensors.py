@@ -20,11 +20,13 @@ from typing import Any
 
 import numpy as np
 
+from estimation.errors import InputError
 from estimation.logio import LogWriter
 
 from .control_replay import control_series
 from .imu import ImuSimResult, simulate_imu
 from .imu_params import ImuParams, preset
+from .leg_sensors import LegSensorParams, simulate_leg_sensors
 from .mocap import MocapParams, MocapResult, simulate_mocap
 from .scenarios.base import ScenarioResult, StreamedResult
 from .truth_spool import TruthColumns
@@ -184,14 +186,33 @@ def write_run_log(
     sensors: SensorRun,
     *,
     truth_odom_rate_hz: float | None = 50.0,
+    leg_sensors: LegSensorParams | None = None,
 ) -> Path:
     """Write a scenario run with its sensors to one MCAP log; returns the path. A streamed
     run's truth goes from its spool to the log block by block (the same bytes).
 
+    ``leg_sensors``: joint encoders and/or foot touch sensors to simulate on the run
+    (:mod:`sim.leg_sensors`, generator ``[seed, 5]``) and log as ``/legs/block``; they need
+    the whole truth in memory (not a streamed run).
+
     Raises:
-        InputError: the file cannot be written (nothing is left at ``path``).
+        InputError: the file cannot be written (nothing is left at ``path``), or leg sensors
+            asked for on a streamed run.
     """
     meta = run_metadata(result, sensors)
+    legs = None
+    if leg_sensors is not None and leg_sensors.any:
+        if isinstance(result, StreamedResult):
+            raise InputError(
+                "leg sensors need the run's whole truth", "write_run_log", "run it unstreamed"
+            )
+        from estimation.legged.description import load_robot_description
+
+        names = tuple(load_robot_description().servo_order)
+        rng = np.random.default_rng([int(result.seed), 5])
+        legs = simulate_leg_sensors(result.truth, names, leg_sensors, rng)
+        meta["seeds"] = {**meta["seeds"], "legs": [int(result.seed), 5]}
+        meta["leg_sensors"] = leg_sensors.to_dict()
     with LogWriter(path, metadata=meta, truth_odom_rate_hz=truth_odom_rate_hz) as w:
         w.write_imu_series(sensors.imu.imu, sensors.imu.raw)
         if sensors.mocap is not None:
@@ -203,6 +224,8 @@ def write_run_log(
         control = control_series(result)
         if control is not None:
             w.write_control_series(control)
+        if legs is not None:
+            w.write_leg_sensors(legs)
         segments = result.summary.get("segments")
         if segments:
             w.add_metadata("trotlab.segments", {"segments": segments})

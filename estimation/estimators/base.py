@@ -28,7 +28,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InputError
 from ..signal import fill_gaps
-from ..types import ControlSeries, ImuSeries
+from ..types import ControlSeries, ImuSeries, LegSensorSeries
 from .param_file import is_param_file
 from .param_sets import PARAM_SETS
 
@@ -65,6 +65,8 @@ class EstimatorConfig:
         chip_source: where ``chip_settings`` came from, recorded in the estimate's info.
         control: the controller's commands and CPG phase (a log's ``/control/block``), for
             the estimators that need them (``legged``); None if the log has none.
+        legs: measured joint angles and foot touch flags (a log's ``/legs/block``), which
+            the legged filters use when present; None if the robot has no such sensors.
         diagnostics: also return the consistency diagnostics an estimator has (its tilt
             covariance and NIS, :attr:`Estimate.tilt_cov_w`, :attr:`Estimate.nis`); off by
             default (they cost memory on long logs).
@@ -75,6 +77,7 @@ class EstimatorConfig:
     chip_settings: Mapping[str, float] = field(default_factory=dict)
     chip_source: str = "given"
     control: ControlSeries | None = None
+    legs: LegSensorSeries | None = None
     diagnostics: bool = False
 
     def __post_init__(self) -> None:

@@ -5,7 +5,10 @@ as ``/control/block`` (:class:`~estimation.types.ControlSeries`) and the caller 
 ``EstimatorConfig.control``. The joint angles are the commands through the servo model plus
 the calibrated deflection profile of the shipped trot
 (:data:`DEFAULT_PROFILE`); contact trust comes from the CPG phase
-(:func:`estimation.legged.inputs.leg_inputs_from_commands`).
+(:func:`estimation.legged.inputs.leg_inputs_from_commands`). A robot with joint encoders or
+foot touch sensors logs them as ``/legs/block`` (:class:`~estimation.types.LegSensorSeries`,
+``EstimatorConfig.legs``): the measured angles then replace the commanded ones (with the
+encoder tuning, :func:`tuning_for`) and the touch flags join the phase's contact windows.
 
 The estimate's rows describe the instants the filter estimates, the accelerometer samples'
 (stamp − the estimated sample age, :attr:`estimation.legged.results.LeggedResults.t_s`);
@@ -24,12 +27,12 @@ from models import CHEETAH_CUB_DIR
 from ..errors import InputError
 from ..legged.description import RobotDescription, load_robot_description
 from ..legged.filter import LeggedEkf
-from ..legged.inputs import leg_inputs_from_commands
+from ..legged.inputs import leg_inputs_from_commands, leg_inputs_from_encoders
 from ..legged.joints import DeflectionProfile
 from ..legged.params import LeggedEkfParams
 from ..legged.results import LeggedResults
-from ..logio.topics import CONTROL_BLOCK
-from ..types import ControlSeries, ImuSeries
+from ..logio.topics import CONTROL_BLOCK, LEGS_BLOCK
+from ..types import ControlSeries, ImuSeries, LegSensorSeries
 from .base import Estimate, EstimateInfo, EstimatorConfig, prepare_imu
 
 __all__ = [
@@ -38,6 +41,7 @@ __all__ = [
     "make_legged",
     "make_legged_soft_mount",
     "require_control",
+    "tuning_for",
 ]
 
 DEFAULT_PROFILE = CHEETAH_CUB_DIR / "robot_description.deflection_trot_2p5hz.toml"
@@ -70,15 +74,49 @@ def _command_columns(control: ControlSeries, desc: RobotDescription, where: str)
     return control.command_rad[:, [names.index(n) for n in desc.servo_order]]
 
 
+def _joint_columns(legs: LegSensorSeries, desc: RobotDescription, where: str) -> np.ndarray:
+    """The encoder columns in the description's servo order."""
+    assert legs.joint_pos_rad is not None
+    names = list(legs.joint_names)
+    missing = [n for n in desc.servo_order if n not in names]
+    if missing:
+        raise InputError(
+            f"{LEGS_BLOCK} lacks the joints {missing} (has {names})",
+            where,
+            "log every joint of the robot description, or drop the encoder columns",
+        )
+    return legs.joint_pos_rad[:, [names.index(n) for n in desc.servo_order]]
+
+
+def tuning_for(legs: LegSensorSeries | None, soft_mount: bool = False) -> LeggedEkfParams:
+    """The tuning for the inputs a log has: :meth:`LeggedEkfParams.encoders` with encoders,
+    else the commanded-angle defaults; ``soft_mount`` adds
+    :meth:`LeggedEkfParams.soft_mount`'s accelerometer changes (on the encoder tuning its
+    bias random walk and white noise only: the encoders' flat ground is already tight)."""
+    if legs is not None and legs.joint_pos_rad is not None:
+        if soft_mount:
+            return LeggedEkfParams.encoders(
+                accel_bias_rw_mps2_sqrt_s=0.3, accel_noise_mps2_sqrt_hz=0.1
+            )
+        return LeggedEkfParams.encoders()
+    return LeggedEkfParams.soft_mount() if soft_mount else LeggedEkfParams()
+
+
 class LeggedEstimator:
     """:class:`~estimation.legged.filter.LeggedEkf` on a log's IMU and control channels.
 
+    Joint angles: the commands through the servo model and the deflection profile, or, when
+    ``legs`` has encoder columns, the measured angles. Contact: the CPG phase's windows (with
+    the encoder windows of :meth:`ContactParams.for_encoders` when the angles are measured),
+    joined by the touch sensors when ``legs`` has them.
+
     Args:
         control: the controller's commands and CPG phase.
-        params: filter tuning (default: commanded angles).
+        params: filter tuning (default :func:`tuning_for` the inputs).
         description: the robot (default the shipped Cheetah-cub).
         profile: the deflection profile (default :data:`DEFAULT_PROFILE`).
         name: the estimator's name.
+        legs: measured joint angles and touch flags, or None.
     """
 
     streaming = False
@@ -90,14 +128,24 @@ class LeggedEstimator:
         description: RobotDescription | None = None,
         profile: DeflectionProfile | None = None,
         name: str = "legged",
+        legs: LegSensorSeries | None = None,
     ) -> None:
         self.name = name
         self.control = control.validate("ControlSeries")
-        self.params = params if params is not None else LeggedEkfParams()
+        self.legs = legs.validate("LegSensorSeries") if legs is not None else None
+        self.params = params if params is not None else tuning_for(self.legs)
         self.description = description if description is not None else load_robot_description()
         if profile is None:
             profile = DeflectionProfile.load(str(DEFAULT_PROFILE))
         self.profile = profile
+
+    @property
+    def inputs(self) -> str:
+        """What the filter runs on: ``commanded`` or ``encoders``, ``+touch`` with touch
+        sensors."""
+        legs = self.legs
+        base = "encoders" if legs is not None and legs.joint_pos_rad is not None else "commanded"
+        return base + ("+touch" if legs is not None and legs.touch is not None else "")
 
     def params_dict(self) -> dict[str, float]:
         """See :class:`~estimation.estimators.base.Estimator`."""
@@ -106,16 +154,20 @@ class LeggedEstimator:
     def run_results(self, imu: ImuSeries) -> LeggedResults:
         """The filter's full output (velocities, covariances, leg use) on ``imu``."""
         arrays = prepare_imu(imu)
-        c = self.control
-        legs = leg_inputs_from_commands(
-            arrays.t_s,
-            c.t_s,
-            _command_columns(c, self.description, self.name),
-            c.phase_rad,
-            c.amplitude,
-            self.description,
-            profile=self.profile,
-        )
+        c, sensors, desc = self.control, self.legs, self.description
+        touch = None
+        if sensors is not None and sensors.touch is not None:
+            touch = (sensors.t_s, sensors.touch > 0.5)
+        if sensors is not None and sensors.joint_pos_rad is not None:
+            legs = leg_inputs_from_encoders(
+                arrays.t_s, sensors.t_s, _joint_columns(sensors, desc, self.name),
+                c.t_s, c.phase_rad, c.amplitude, desc, touch=touch,
+            )  # fmt: skip
+        else:
+            legs = leg_inputs_from_commands(
+                arrays.t_s, c.t_s, _command_columns(c, desc, self.name), c.phase_rad,
+                c.amplitude, desc, profile=self.profile, touch=touch,
+            )  # fmt: skip
         ekf = LeggedEkf(self.params, self.description)
         return ekf.run(
             arrays.gyro_rad_s, arrays.accel_mps2, arrays.dt_s, legs.joints_rad, legs.trust,
@@ -137,6 +189,7 @@ class LeggedEstimator:
             "age_s_median": float(np.median(age)) if len(age) else float("nan"),
             "legs_rejected_share": float(np.mean(res.legs_rejected != 0)),
             "control_topic": CONTROL_BLOCK,
+            "inputs": self.inputs,
         }
         return Estimate(
             name=self.name,
@@ -154,12 +207,15 @@ class LeggedEstimator:
 
 
 def make_legged(config: EstimatorConfig) -> LeggedEstimator:
-    """Registry factory: the legged filter on ``config.control`` (required)."""
-    return LeggedEstimator(require_control(config.control, "estimator legged"))
+    """Registry factory: the legged filter on ``config.control`` (required) and the leg
+    sensors ``config.legs`` if any."""
+    control = require_control(config.control, "estimator legged")
+    return LeggedEstimator(control, legs=config.legs)
 
 
 def make_legged_soft_mount(config: EstimatorConfig) -> LeggedEstimator:
     """Registry factory: the legged filter tuned for an IMU on a compliant mount
     (:meth:`~estimation.legged.params.LeggedEkfParams.soft_mount`)."""
     control = require_control(config.control, "estimator legged_soft_mount")
-    return LeggedEstimator(control, LeggedEkfParams.soft_mount(), name="legged_soft_mount")
+    params = tuning_for(config.legs, soft_mount=True)
+    return LeggedEstimator(control, params, name="legged_soft_mount", legs=config.legs)

@@ -11,7 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import InputError
-from ..types import ControlSeries, MocapSeries, TruthSeries
+from ..types import ControlSeries, LegSensorSeries, MocapSeries, TruthSeries
 from . import topics as T
 from ._cdr import ENCAPSULATION, CdrReader, FixedLayout, stamp_to_ns
 from ._decode import ChannelData, decode_fixed, decode_generic, msg_stamp_ns, stamps_ns
@@ -25,6 +25,7 @@ __all__ = [
     "is_viewer_only",
     "read_blocks",
     "read_control",
+    "read_leg_sensors",
     "read_estimate",
     "read_mocap",
     "read_truth",
@@ -258,6 +259,28 @@ def read_control(block_c: ChannelData, meta: dict) -> ControlSeries | None:
         phase_rad=np.ascontiguousarray(cols["phase_rad"]),
         amplitude=np.ascontiguousarray(cols["amplitude"]),
         servo_names=names,
+    )
+
+
+def read_leg_sensors(block_c: ChannelData, meta: dict) -> LegSensorSeries | None:
+    """Measured joint angles and foot touch flags from ``/legs/block`` (None if incomplete)."""
+    cols = read_blocks(block_c)
+    if "t_s" not in cols or not ({"joint_pos_rad", "touch"} & set(cols)):
+        return None
+    names = meta.get("legs", {})
+    q, touch = cols.get("joint_pos_rad"), cols.get("touch")
+    joints = tuple(names.get("joint_names", ()))
+    legs = tuple(names.get("leg_names", ()))
+    if q is not None and len(joints) != q.shape[1]:
+        joints = tuple(f"joint{i}" for i in range(q.shape[1]))
+    if touch is not None and len(legs) != touch.shape[1]:
+        legs = tuple(f"leg{i}" for i in range(touch.shape[1]))
+    return LegSensorSeries(
+        t_s=np.ascontiguousarray(cols["t_s"][:, 0]),
+        joint_pos_rad=None if q is None else np.ascontiguousarray(q),
+        touch=None if touch is None else np.ascontiguousarray(touch),
+        joint_names=joints if q is not None else (),
+        leg_names=legs if touch is not None else (),
     )
 
 

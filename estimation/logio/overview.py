@@ -136,7 +136,7 @@ def _schema(facts: ScanFacts, cid: int) -> Any:
 def _skip(topics: set[str]) -> set[str]:
     """Payloads are kept for the channels looked at; the others are only counted (their
     types are not known from the topics alone, so keep the IMU and project channels)."""
-    keep = {T.IMU, T.IMU_RAW, T.TRUTH_BLOCK, T.MOCAP_MARKERS, T.CONTROL_BLOCK}
+    keep = {T.IMU, T.IMU_RAW, T.TRUTH_BLOCK, T.MOCAP_MARKERS, T.CONTROL_BLOCK, T.LEGS_BLOCK}
     return {t for t in topics if t not in keep and not t.startswith("/imu")}
 
 

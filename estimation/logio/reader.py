@@ -2,7 +2,8 @@
 
 ``read_log(path)`` returns a :class:`Log` with ``imu`` (:class:`ImuSeries`), ``raw``
 (:class:`ImuRawSeries`), ``mocap`` (:class:`MocapSeries`), ``truth`` (:class:`TruthSeries`),
-``control`` (:class:`ControlSeries`), ``estimates[name]`` (:class:`EstimateSeries`),
+``control`` (:class:`ControlSeries`), ``legs`` (:class:`LegSensorSeries`: joint encoders and
+foot touch sensors, when the robot has them), ``estimates[name]`` (:class:`EstimateSeries`),
 ``metadata``, per-channel statistics and ``health`` (:class:`~.health.LogHealth`: what is
 missing or damaged). Logs written by :mod:`.writer` come back bit for bit. Generic ROS 2 bags
 work too: the first ``sensor_msgs/msg/Imu`` channel (or the one named by ``imu_topic``) becomes
@@ -32,7 +33,14 @@ from typing import IO, Any
 import numpy as np
 
 from ..errors import InputError
-from ..types import ControlSeries, ImuRawSeries, ImuSeries, MocapSeries, TruthSeries
+from ..types import (
+    ControlSeries,
+    ImuRawSeries,
+    ImuSeries,
+    LegSensorSeries,
+    MocapSeries,
+    TruthSeries,
+)
 from . import topics as T
 from ._decode import ChannelData, frame_of
 from ._decode_imu import read_imu
@@ -44,6 +52,7 @@ from ._decode_series import (
     read_blocks,
     read_control,
     read_estimate,
+    read_leg_sensors,
     read_mocap,
     read_truth,
     stamp_stats,
@@ -79,6 +88,7 @@ class Log(RunAndHealth):
     mocap: MocapSeries | None = None
     truth: TruthSeries | None = None
     control: ControlSeries | None = None
+    legs: LegSensorSeries | None = None
     estimates: dict[str, EstimateSeries] = field(default_factory=dict)
     metadata: dict[str, Any] = field(default_factory=dict)
     channels: dict[str, ChannelInfo] = field(default_factory=dict)
@@ -271,6 +281,9 @@ def _fill(
     control_c = by_topic.get(T.CONTROL_BLOCK)
     if control_c is not None and control_c.data:
         log.control = read_control(control_c, meta)
+    legs_c = by_topic.get(T.LEGS_BLOCK)
+    if legs_c is not None and legs_c.data:
+        log.legs = read_leg_sensors(legs_c, meta)
     est_meta = meta.get("estimates", {}) or {}
     for topic, c in by_topic.items():
         if topic.startswith(T.ESTIMATE_PREFIX) and c.data:
@@ -338,4 +351,6 @@ def _block_times(log: Log, c: ChannelData) -> Any:
         return log.mocap.t_s
     if c.topic == T.CONTROL_BLOCK and log.control is not None:
         return log.control.t_s
+    if c.topic == T.LEGS_BLOCK and log.legs is not None:
+        return log.legs.t_s
     return read_blocks(c).get("t_s", np.zeros((0, 1)))[:, 0]

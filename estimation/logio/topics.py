@@ -4,6 +4,7 @@ from __future__ import annotations
 
 __all__ = [
     "CONTROL_BLOCK",
+    "LEGS_BLOCK",
     "ESTIMATE_PREFIX",
     "FRAME_BODY",
     "FRAME_IMU",
@@ -35,6 +36,7 @@ MOCAP_MARKERS = "/mocap/markers"  # trotlab_msgs/msg/SeriesBlock: exact t, pose,
 TRUTH_ODOM = "/truth/odom"  # nav_msgs/msg/Odometry, trunk truth (decimated for viewers)
 TRUTH_BLOCK = "/truth/block"  # trotlab_msgs/msg/SeriesBlock, full physics-rate truth
 CONTROL_BLOCK = "/control/block"  # trotlab_msgs/msg/SeriesBlock: servo commands, CPG phase
+LEGS_BLOCK = "/legs/block"  # trotlab_msgs/msg/SeriesBlock: joint encoders, foot touch sensors
 ESTIMATE_PREFIX = "/estimate/"  # + name: nav_msgs/msg/Odometry per estimator
 
 FRAME_WORLD = "world"
@@ -58,6 +60,7 @@ TOPIC_TYPES: dict[str, str] = {
     TRUTH_ODOM: "nav_msgs/msg/Odometry",
     TRUTH_BLOCK: "trotlab_msgs/msg/SeriesBlock",
     CONTROL_BLOCK: "trotlab_msgs/msg/SeriesBlock",
+    LEGS_BLOCK: "trotlab_msgs/msg/SeriesBlock",
 }
 
 

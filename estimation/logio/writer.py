@@ -42,6 +42,7 @@ from ..types import (
     ControlSeries,
     ImuRawSeries,
     ImuSeries,
+    LegSensorSeries,
     MocapSeries,
     TruthSeries,
     slice_series,
@@ -318,6 +319,27 @@ class LogWriter(ImuWriter):
                 rows[i0 : i0 + self.truth_block_rows],
             )
 
+    def write_leg_sensors(self, legs: LegSensorSeries) -> None:
+        """Write measured joint angles and foot touch flags (``/legs/block``, exact rows; only
+        the columns the series has)."""
+        self._check_open()
+        legs.validate("write_leg_sensors")
+        spec: E.ColumnSpec = [("t_s", 1, "f8")]
+        cols = [legs.t_s[:, None]]
+        if legs.joint_pos_rad is not None:
+            spec.append(("joint_pos_rad", len(legs.joint_names), "f8"))
+            cols.append(legs.joint_pos_rad)
+        if legs.touch is not None:
+            spec.append(("touch", len(legs.leg_names), "f8"))
+            cols.append(legs.touch)
+        rows = np.concatenate(cols, 1)
+        names = {"joint_names": list(legs.joint_names), "leg_names": list(legs.leg_names)}
+        self._set_channel_meta("legs", names)
+        for i0 in range(0, len(legs), self.truth_block_rows):
+            self._write_block(
+                T.LEGS_BLOCK, "legs", T.FRAME_BODY, spec, rows[i0 : i0 + self.truth_block_rows]
+            )
+
     # ------------------------------------------------------------------ estimates
     def write_estimate_series(
         self,
@@ -391,6 +413,7 @@ def write_log(
     mocap: MocapSeries | None = None,
     truth: TruthSeries | None = None,
     control: ControlSeries | None = None,
+    legs: LegSensorSeries | None = None,
     estimates: Mapping[str, Mapping[str, Any]] | None = None,
     metadata: Mapping[str, Any] | None = None,
     truth_odom_rate_hz: float | None = 50.0,
@@ -422,6 +445,8 @@ def write_log(
             w.write_truth_blocks(truth_blocks)
         if control is not None:
             w.write_control_series(control)
+        if legs is not None:
+            w.write_leg_sensors(legs)
         for name, kwargs in (estimates or {}).items():
             w.write_estimate_series(name, **kwargs)
     return Path(path)

@@ -72,7 +72,7 @@ def recorded_chip_settings(log: Any) -> dict[str, float]:
 
 def estimator_config(log: Any, param_set: str) -> EstimatorConfig:
     """The registry config for ``log``: parameter set, sample rate, recorded chip settings,
-    the controller's commands if it has them."""
+    the controller's commands and the leg sensors if it has them."""
     period_s = float(np.median(np.diff(np.asarray(log.imu.t_s, dtype=np.float64))))
     return EstimatorConfig(
         param_set=param_set,
@@ -80,6 +80,7 @@ def estimator_config(log: Any, param_set: str) -> EstimatorConfig:
         chip_settings=recorded_chip_settings(log),
         chip_source=_RAW_SOURCE,
         control=getattr(log, "control", None),
+        legs=getattr(log, "legs", None),
     )
 
 
@@ -195,6 +196,7 @@ def _handler(args: argparse.Namespace) -> int:
         truth=log.truth,
         truth_blocks=truth_blocks,
         control=log.control,
+        legs=log.legs,
         estimates=estimates,
         metadata=metadata,
         input_incomplete=incomplete,

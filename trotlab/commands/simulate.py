@@ -83,7 +83,12 @@ def _imu_params(args: argparse.Namespace) -> Any:
 
 
 def write_mcap_output(
-    result: Any, path: Path, imu_params: Any = None, *, overwrite: bool = False
+    result: Any,
+    path: Path,
+    imu_params: Any = None,
+    *,
+    overwrite: bool = False,
+    leg_sensors: Any = None,
 ) -> dict:
     """Simulate the sensors on ``result``, write the MCAP log, return its channel list.
 
@@ -103,7 +108,7 @@ def write_mcap_output(
     else:
         sensors = simulate_sensors(result, params)
     claim_output(path, overwrite=overwrite)
-    write_run_log(path, result, sensors)
+    write_run_log(path, result, sensors, leg_sensors=leg_sensors)
     info = inspect_log(path)
     return {
         "channels": [
@@ -126,6 +131,19 @@ def _variant(args: argparse.Namespace) -> Any:
         base = args.variant or get_scenario(args.scenario).default_variant
         chosen = variant_preset(base)
         return chosen if args.mount is None else with_mount(chosen, args.mount)
+
+
+def _leg_sensors(args: argparse.Namespace) -> Any:
+    """The leg sensors of ``--encoders`` and ``--touch`` (None without either)."""
+    if args.encoders is None and not args.touch:
+        return None
+    import math
+
+    from sim.leg_sensors import LegSensorParams
+
+    noise = None if args.encoders is None else math.radians(float(args.encoders))
+    with as_options({"LegSensorParams.encoder_noise_rad": "--encoders"}):
+        return LegSensorParams(encoder_noise_rad=noise, touch=bool(args.touch))
 
 
 def _parse_sweep(text: str) -> list[float]:
@@ -197,6 +215,11 @@ def _handler(args: argparse.Namespace) -> int:
         check_output(Path(args.output), args.force)
         if Path(args.output).suffix.lower() == ".mcap":
             _imu_params(args)  # reject a bad preset, file or rate before the simulation
+    legs = _leg_sensors(args)  # a bad value stops before the simulation too
+    if legs is not None and (args.output is None or Path(args.output).suffix.lower() != ".mcap"):
+        raise InputError(
+            "leg sensors are written to an MCAP log", "--encoders/--touch", "add -o LOG.mcap"
+        )
     out = Path(args.output) if args.output is not None else None
     result: Any = None
     with as_options({**SCENARIO_OPTIONS, "variant": "--variant/--mount"}):
@@ -206,16 +229,20 @@ def _handler(args: argparse.Namespace) -> int:
             "config": args.config,
             "variant": _variant(args),
         }
-        if out is not None and out.suffix.lower() == ".mcap":
+        legs = _leg_sensors(args)
+        if out is not None and out.suffix.lower() == ".mcap" and legs is None:
             # A log needs no whole-run truth in memory: where the scenario can, its truth is
             # spooled to disk and streamed into the log (the same bytes, bounded memory).
+            # Leg sensors are simulated from the whole truth: then the run is kept in memory.
             result = stream_scenario(args.scenario, **options)
         if result is None:
             result = run_scenario(args.scenario, **options)
     log_info: dict[str, Any] = {}
     try:
         if out is not None and out.suffix.lower() == ".mcap":
-            log_info = write_mcap_output(result, out, _imu_params(args), overwrite=args.force)
+            log_info = write_mcap_output(
+                result, out, _imu_params(args), overwrite=args.force, leg_sensors=legs
+            )
         elif out is not None:
             write_output(result, out, args.force)
     finally:
@@ -264,6 +291,19 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "stamped by sample index, as the report's driver logged them), better, ideal",
     )
     p.add_argument("--imu-rate", type=float, default=None, help="IMU output rate, Hz (50-1000)")
+    p.add_argument(
+        "--encoders",
+        type=float,
+        default=None,
+        metavar="SIGMA_DEG",
+        help="give the robot joint encoders: the true angles at 100 Hz with this white noise "
+        "(degrees), 12-bit counts; logged as /legs/block, used by --filter legged",
+    )
+    p.add_argument(
+        "--touch",
+        action="store_true",
+        help="give the feet touch sensors (the true contacts at 100 Hz, /legs/block)",
+    )
     p.add_argument(
         "--imu-config",
         default=None,
