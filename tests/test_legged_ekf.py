@@ -148,15 +148,20 @@ def test_bad_inputs_are_one_line_errors() -> None:
         LeggedEkfParams(gate_nis=-1.0)
 
 
-@pytest.fixture(scope="module")
-def trot_run():
-    """A held-out seed (not among the training seeds 0–3 the defaults were chosen on), on the
-    rigid mount the filter's defaults and deflection profile were measured on (cheetah_run
-    defaults to the Velcro mount since issue 10)."""
-    res = run_scenario("cheetah_run", seed=9, duration_s=12.0, variant="rigid")
+def _held_out_trot(variant: str):
+    """Seed 9, 12 s: a held-out seed (not among the training seeds 0–3 the defaults were
+    chosen on), with its IMU and controller log."""
+    res = run_scenario("cheetah_run", seed=9, duration_s=12.0, variant=variant)
     sens = simulate_sensors(res, mocap=False)
     log = replay_controller(9, res.preset, 12.0, res.world.dt_s)
     return res, sens, log
+
+
+@pytest.fixture(scope="module")
+def trot_run():
+    """On the rigid mount the filter's defaults and deflection profile were measured on
+    (cheetah_run defaults to the Velcro mount since issue 10)."""
+    return _held_out_trot("rigid")
 
 
 def test_replayed_controller_is_the_simulators(trot_run) -> None:
@@ -240,10 +245,7 @@ def test_simulated_trot_encoders_beat_commanded(trot_run) -> None:
 @pytest.fixture(scope="module")
 def velcro_trot_run():
     """The same held-out seed on the Velcro mount (the ``cheetah_run`` default)."""
-    res = run_scenario("cheetah_run", seed=9, duration_s=12.0, variant="velcro")
-    sens = simulate_sensors(res, mocap=False)
-    log = replay_controller(9, res.preset, 12.0, res.world.dt_s)
-    return res, sens, log
+    return _held_out_trot("velcro")
 
 
 def test_soft_mount_tuning_beats_the_defaults_on_the_velcro_robot(velcro_trot_run) -> None:

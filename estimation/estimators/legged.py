@@ -61,31 +61,34 @@ def require_control(control: ControlSeries | None, where: str) -> ControlSeries:
     return control
 
 
-def _command_columns(control: ControlSeries, desc: RobotDescription, where: str) -> np.ndarray:
-    """The command columns in the description's servo order."""
-    names = list(control.servo_names)
-    missing = [n for n in desc.servo_order if n not in names]
+def _in_servo_order(
+    values: np.ndarray, names: tuple[str, ...], desc: RobotDescription, what: str, where: str
+) -> np.ndarray:
+    """The columns of ``values`` (named ``names``) in the description's servo order."""
+    have = list(names)
+    missing = [n for n in desc.servo_order if n not in have]
     if missing:
         raise InputError(
-            f"{CONTROL_BLOCK} lacks the servos {missing} (has {names})",
+            f"{what} lacks {missing} (has {have})",
             where,
-            "log every servo of the robot description",
+            "log every servo (joint) of the robot description",
         )
-    return control.command_rad[:, [names.index(n) for n in desc.servo_order]]
+    return values[:, [have.index(n) for n in desc.servo_order]]
+
+
+def _command_columns(control: ControlSeries, desc: RobotDescription, where: str) -> np.ndarray:
+    """The command columns in the description's servo order."""
+    return _in_servo_order(
+        control.command_rad, control.servo_names, desc, f"{CONTROL_BLOCK} (servos)", where
+    )
 
 
 def _joint_columns(legs: LegSensorSeries, desc: RobotDescription, where: str) -> np.ndarray:
     """The encoder columns in the description's servo order."""
     assert legs.joint_pos_rad is not None
-    names = list(legs.joint_names)
-    missing = [n for n in desc.servo_order if n not in names]
-    if missing:
-        raise InputError(
-            f"{LEGS_BLOCK} lacks the joints {missing} (has {names})",
-            where,
-            "log every joint of the robot description, or drop the encoder columns",
-        )
-    return legs.joint_pos_rad[:, [names.index(n) for n in desc.servo_order]]
+    return _in_servo_order(
+        legs.joint_pos_rad, legs.joint_names, desc, f"{LEGS_BLOCK} (joints)", where
+    )
 
 
 def tuning_for(legs: LegSensorSeries | None, soft_mount: bool = False) -> LeggedEkfParams:
