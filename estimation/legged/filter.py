@@ -104,7 +104,7 @@ from ..conventions import quat_conj
 from ..ekf_attitude import as_dt, as_imu_arrays
 from ..errors import InputError
 from .description import RobotDescription, load_robot_description
-from .kernel import G_LEN, G_QSB, G_RIMU, init_cov, run_kernel
+from .kernel import G_LEN, G_QSB, G_RIMU, N_WORK, init_cov, run_kernel
 from .kinematics import pack_legs
 from .layout import N_ERR, N_LEGS, O_LEN, S_LEN, S_Q, S_QSB
 from .params import LeggedEkfParams
@@ -175,6 +175,8 @@ class LeggedEkf:
         self._dt1 = np.zeros(1)
         self._j1 = np.zeros((1, 2 * N_LEGS))
         self._w1 = np.zeros((1, N_LEGS))
+        self._work = np.zeros(N_WORK)  # the kernel's work space (it allocates nothing)
+        self._ok = np.zeros(N_LEGS, dtype=np.bool_)
         self.reset()
 
     def reset(self) -> None:
@@ -237,7 +239,7 @@ class LeggedEkf:
         out = np.empty((1, O_LEN))  # the estimate's arrays are views of its own row
         run_kernel(
             self._s, self._P, self._prm, self._geo, self._legs, self._g1, self._a1, self._dt1,
-            self._j1, self._w1, out,
+            self._j1, self._w1, out, self._work, self._ok,
         )  # fmt: skip
         return LeggedEstimate.from_row(out[0])
 
@@ -284,6 +286,7 @@ class LeggedEkf:
                 )  # fmt: skip
         out = np.empty((n, O_LEN))
         run_kernel(
-            self._s, self._P, self._prm, self._geo, self._legs, gyro, acc, dt, joints, w, out
-        )
+            self._s, self._P, self._prm, self._geo, self._legs, gyro, acc, dt, joints, w, out,
+            self._work, self._ok,
+        )  # fmt: skip
         return LeggedResults.from_rows(out, stamps)

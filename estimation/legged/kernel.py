@@ -16,6 +16,10 @@
 
 Everything is ``inline="always"`` into :func:`run_kernel`, the one compiled entry point the
 streaming and the batch API both call, so a streaming loop equals a batch run bit for bit.
+It is compiled without numba's reference counting (``_nrt=False``): with it, every array view
+and every array argument of an inlined function costs an atomic increment and decrement, 37 %
+of the kernel's time on the bench data (perf). The kernel therefore allocates nothing; its
+work space comes from the caller (``work`` (N_WORK,), ``ok`` (N_LEGS,) bool).
 """
 
 from __future__ import annotations
@@ -105,7 +109,7 @@ from .layout import (
 )
 from .params import PARAM_INDEX
 
-__all__ = ["G_LEN", "G_QSB", "G_RIMU", "init_cov", "run_kernel"]
+__all__ = ["G_LEN", "G_QSB", "G_RIMU", "N_WORK", "init_cov", "run_kernel"]
 
 _G = GRAVITY_MPS2
 _MU = E_MU
@@ -156,6 +160,22 @@ _DRIFT_OUTLIER_WEIGHT = 0.1  # share of the baseline's learning rate for a faili
 _LP_RADIUS = N_LEG_PARAMS - 3  # foot sphere radius in a packed leg
 _LP_C1 = N_LEG_PARAMS - 2  # pantograph q_ankle = c1 q_knee + c0
 _LP_C0 = N_LEG_PARAMS - 1
+
+# The kernel's work space (one float array, carved into the arrays :func:`_step` takes).
+_W_M = 0  # M (5, 3, 3)
+_W_V = _W_M + 45  # V (N_ERR + 70,)
+_W_JL = _W_V + N_ERR + 70  # jl (8,)
+_W_WL = _W_JL + 2 * N_LEGS  # wl (4,)
+_W_PB = _W_WL + N_LEGS  # pb (4, 3)
+_W_JC = _W_PB + 3 * N_LEGS  # Jc (4, 3, 2)
+_W_RFB = _W_JC + 6 * N_LEGS  # Rfb (4, 3, 3)
+_W_U = _W_RFB + 9 * N_LEGS  # u (4, 3)
+_W_WF = _W_U + 3 * N_LEGS  # Wf (4, 3, 3)
+_W_FK = _W_WF + 9 * N_LEGS  # fk_work (3, 3, 3)
+_W_PHT = _W_FK + 27  # PHt (N_ERR, 3)
+_W_HM = _W_PHT + 3 * N_ERR  # Hm (3, 2)
+_W_PH = _W_HM + 6  # ph (N_ERR,)
+N_WORK = _W_PH + N_ERR
 
 
 # ------------------------------------------------------------------------------ small helpers
@@ -335,6 +355,12 @@ def _legs_at(
 @numba.njit(cache=True)
 def init_cov(P: NDArray[np.float64], prm: NDArray[np.float64], dt: float) -> None:
     """Initial error covariance; ``dt`` (s) is the read period the delay priors scale with."""
+    _init_cov(P, prm, dt)
+
+
+@numba.njit(cache=True, inline="always")
+def _init_cov(P: NDArray[np.float64], prm: NDArray[np.float64], dt: float) -> None:
+    """:func:`init_cov`, inlined into the kernel (which calls no compiled function)."""
     P[:, :] = 0.0
     t0 = prm[_P_TILT0] ** 2
     P[0, 0] = t0
@@ -1282,7 +1308,7 @@ def _start(
     Rsb = M[1]
     Rwb = M[2]
     _level(s, acc[0], acc[1], acc[2], Rsb)
-    init_cov(P, prm, dt)
+    _init_cov(P, prm, dt)
     s[S_INIT] = 1.0
     s[S_DG] = prm[_P_DG0] + 0.5 * dt
     s[S_DA] = prm[_P_DA0] + 0.5 * dt
@@ -1547,8 +1573,9 @@ def _write_out(
 # ``contract``: LLVM may fuse a·b + c into one FMA (one rounding instead of two; outputs move
 # by ≈ 1e-10 relative, batch 13 % faster on the bench data). No other fast-math flag: the kernel
 # relies on NaN and infinity tests. Batch and streaming call this same compiled function, so
-# they stay bit-identical.
-@numba.njit(cache=True, fastmath={"contract"})
+# they stay bit-identical. ``_nrt=False``: no reference counting (see the module docstring);
+# the arrays are the caller's and outlive the call, the views into them are plain pointers.
+@numba.njit(cache=True, fastmath={"contract"}, _nrt=False)
 def run_kernel(
     s: NDArray[np.float64],
     P: NDArray[np.float64],
@@ -1561,23 +1588,26 @@ def run_kernel(
     joints: NDArray[np.float64],
     trust: NDArray[np.float64],
     out: NDArray[np.float64],
+    work: NDArray[np.float64],
+    ok: NDArray[np.bool_],
 ) -> None:
     """Run :func:`_step` over the N rows of ``gyro``/``acc``/``dt``/``joints``/``trust``,
-    writing ``out`` (N, O_LEN), continuing from the state ``s`` (S_LEN,) and ``P``."""
-    M = np.empty((5, 3, 3))
-    V = np.empty(N_ERR + 70)
-    jl = np.empty(2 * N_LEGS)
-    wl = np.empty(N_LEGS)
-    pb = np.empty((N_LEGS, 3))
-    Jc = np.empty((N_LEGS, 3, 2))
-    Rfb = np.empty((N_LEGS, 3, 3))
-    u = np.empty((N_LEGS, 3))
-    Wf = np.empty((N_LEGS, 3, 3))
-    ok = np.zeros(N_LEGS, dtype=np.bool_)
-    fk_work = np.empty((3, 3, 3))
-    PHt = np.empty((N_ERR, 3))
-    Hm = np.empty((3, 2))
-    ph = np.empty(N_ERR)
+    writing ``out`` (N, O_LEN), continuing from the state ``s`` (S_LEN,) and ``P``; ``work``
+    (N_WORK,) and ``ok`` (N_LEGS,) bool are work space (written before read on every sample,
+    except the foot orientations, stored in ``s`` but read only with ``foot_rolling`` > 0)."""
+    M = work[_W_M : _W_M + 45].reshape((5, 3, 3))
+    V = work[_W_V : _W_V + N_ERR + 70]
+    jl = work[_W_JL : _W_JL + 2 * N_LEGS]
+    wl = work[_W_WL : _W_WL + N_LEGS]
+    pb = work[_W_PB : _W_PB + 3 * N_LEGS].reshape((N_LEGS, 3))
+    Jc = work[_W_JC : _W_JC + 6 * N_LEGS].reshape((N_LEGS, 3, 2))
+    Rfb = work[_W_RFB : _W_RFB + 9 * N_LEGS].reshape((N_LEGS, 3, 3))
+    u = work[_W_U : _W_U + 3 * N_LEGS].reshape((N_LEGS, 3))
+    Wf = work[_W_WF : _W_WF + 9 * N_LEGS].reshape((N_LEGS, 3, 3))
+    fk_work = work[_W_FK : _W_FK + 27].reshape((3, 3, 3))
+    PHt = work[_W_PHT : _W_PHT + 3 * N_ERR].reshape((N_ERR, 3))
+    Hm = work[_W_HM : _W_HM + 6].reshape((3, 2))
+    ph = work[_W_PH : _W_PH + N_ERR]
     for k in range(gyro.shape[0]):
         _step(
             s, P, prm, geo, legs, gyro[k], acc[k], dt[k], joints[k], trust[k], out[k],
