@@ -43,9 +43,11 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, nargs="+", default=[0])
     ap.add_argument("--inputs", default="commanded")
     ap.add_argument("--fixed-ages", action="store_true", help="filter given the true mean ages")
+    ap.add_argument("--set", nargs="*", default=[], help="LeggedEkfParams overrides name=value")
     args = ap.parse_args()
     enc = args.inputs == "encoders"
     prm = LeggedEkfParams.encoders() if enc else LeggedEkfParams()
+    prm = prm.replace(**{k: float(v) for k, v in (a.split("=") for a in args.set)})
     for seed in args.seeds:
         run = simulate(seed)
         prof = None if enc else DeflectionProfile.load(str(PROFILE_PATH))
