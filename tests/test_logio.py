@@ -733,3 +733,35 @@ def test_torn_tail_keeps_raw_counts_and_flags(tmp_path: Path) -> None:
     np.testing.assert_array_equal(log.imu.valid, imu.valid[:m])
     np.testing.assert_array_equal(log.raw.flags, raw.flags[:m])
     np.testing.assert_array_equal(log.raw.gyro_counts, raw.gyro_counts[:m])
+
+
+def test_joint_commands_are_standard_joint_states(tmp_path: Path) -> None:
+    """``/control/joint_commands``: every servo frame's commanded positions as
+    ``sensor_msgs/JointState``, byte-identical to mcap-ros2-support's encoder and decoded by
+    its decoder to the commands of ``/control/block``."""
+    from estimation.logio._layouts import joint_state_layout
+    from estimation.types import ControlSeries
+
+    names = ("FL_hip", "FR_hip", "RL_knee")
+    rec = joint_state_layout("base_link", names).empty(1, np.array([1_700_000_123_000_456_789]))
+    rec["position"] = [1.0, -2.0, 3.5]
+    encoder = serialize_dynamic(
+        "sensor_msgs/msg/JointState", MSGDEFS["sensor_msgs/msg/JointState"]
+    )["sensor_msgs/msg/JointState"]
+    stamp = {"sec": 1_700_000_123, "nanosec": 456_789}
+    message = {"header": {"stamp": stamp, "frame_id": "base_link"}, "name": list(names),
+               "position": [1.0, -2.0, 3.5], "velocity": [], "effort": []}  # fmt: skip
+    assert encoder(message) == rec.tobytes()
+    t = np.arange(5) * 0.01
+    control = ControlSeries(
+        t, np.arange(15.0).reshape(5, 3), np.zeros((5, 4)), np.ones((5, 4)), names
+    )
+    path = write_log(tmp_path / "c.mcap", control=control)
+    decoded = []
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _, _, msg, ros in reader.iter_decoded_messages(topics=["/control/joint_commands"]):
+            decoded.append((msg.log_time, list(ros.name), list(ros.position)))
+    assert [d[1] for d in decoded] == [list(names)] * 5
+    np.testing.assert_array_equal([d[2] for d in decoded], control.command_rad)
+    assert [d[0] for d in decoded] == [int(round(x * 1e9)) for x in t]

@@ -47,7 +47,8 @@ class FixedLayout:
         frame_id: the constant ``header.frame_id``.
         fields: after the header, ``(name, kind, count)`` with kind a numpy code
             (``f8 f4 u4 i4 u2 i2 u1 b1``), ``("name", "str", text)`` for a constant string, or
-            ``("name", "seq:f8", count)`` for a sequence of constant length.
+            ``("name", "seq:f8", count)`` for a sequence of constant length,
+            ``("name", "strseq", texts)`` for a sequence of constant strings.
     """
 
     def __init__(self, frame_id: str, fields: list[tuple[str, str, object]]) -> None:
@@ -80,6 +81,13 @@ class FixedLayout:
         for name, kind, arg in fields:
             if kind == "str":
                 const_string(name, str(arg))
+                continue
+            if kind == "strseq":  # a sequence of constant strings
+                texts = tuple(arg)  # type: ignore[call-overload]
+                place(f"{name}__len", "<u4", 4, 4)
+                self.constants[f"{name}__len"] = len(texts)
+                for i, text in enumerate(texts):
+                    const_string(f"{name}__{i}", str(text))
                 continue
             seq = kind.startswith("seq:")
             code = kind[4:] if seq else kind

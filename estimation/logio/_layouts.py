@@ -102,3 +102,18 @@ def raw_layout(frame_id: str, flags_code: str = "u2") -> FixedLayout:
             ("mag_odr_hz", "f4", 1),
         ],
     )
+
+
+@lru_cache(maxsize=32)
+def joint_state_layout(frame_id: str, names: tuple[str, ...]) -> FixedLayout:
+    """``sensor_msgs/JointState`` with constant joint names: positions only (velocity and
+    effort empty)."""
+    return FixedLayout(
+        frame_id,
+        [
+            ("name", "strseq", names),
+            ("position", "seq:f8", len(names)),
+            ("velocity", "seq:f8", 0),
+            ("effort", "seq:f8", 0),
+        ],
+    )

@@ -119,6 +119,14 @@ _MAIN = {
         "float32 mag_odr_hz\n",
         ["std_msgs/Header", "builtin_interfaces/Time"],
     ),
+    "sensor_msgs/msg/JointState": (
+        "std_msgs/Header header\n"
+        "string[] name\n"
+        "float64[] position\n"
+        "float64[] velocity\n"
+        "float64[] effort\n",
+        ["std_msgs/Header", "builtin_interfaces/Time"],
+    ),
     "trotlab_msgs/msg/SeriesBlock": (
         "# Rows of a physics-rate series in one message (trotlab fast layout).\n"
         "std_msgs/Header header\n"

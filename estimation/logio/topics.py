@@ -4,6 +4,7 @@ from __future__ import annotations
 
 __all__ = [
     "CONTROL_BLOCK",
+    "CONTROL_JOINTS",
     "LEGS_BLOCK",
     "ESTIMATE_PREFIX",
     "FRAME_BODY",
@@ -36,6 +37,7 @@ MOCAP_MARKERS = "/mocap/markers"  # trotlab_msgs/msg/SeriesBlock: exact t, pose,
 TRUTH_ODOM = "/truth/odom"  # nav_msgs/msg/Odometry, trunk truth (decimated for viewers)
 TRUTH_BLOCK = "/truth/block"  # trotlab_msgs/msg/SeriesBlock, full physics-rate truth
 CONTROL_BLOCK = "/control/block"  # trotlab_msgs/msg/SeriesBlock: servo commands, CPG phase
+CONTROL_JOINTS = "/control/joint_commands"  # sensor_msgs/msg/JointState: the commands, viewers
 LEGS_BLOCK = "/legs/block"  # trotlab_msgs/msg/SeriesBlock: joint encoders, foot touch sensors
 ESTIMATE_PREFIX = "/estimate/"  # + name: nav_msgs/msg/Odometry per estimator
 
@@ -60,6 +62,7 @@ TOPIC_TYPES: dict[str, str] = {
     TRUTH_ODOM: "nav_msgs/msg/Odometry",
     TRUTH_BLOCK: "trotlab_msgs/msg/SeriesBlock",
     CONTROL_BLOCK: "trotlab_msgs/msg/SeriesBlock",
+    CONTROL_JOINTS: "sensor_msgs/msg/JointState",
     LEGS_BLOCK: "trotlab_msgs/msg/SeriesBlock",
 }
 

@@ -50,6 +50,7 @@ from ..types import (
 from . import _encode as E
 from . import topics as T
 from ._cdr import seconds_to_ns
+from ._layouts import joint_state_layout
 from ._versions import package_versions
 from ._write_imu import ImuWriter
 
@@ -296,7 +297,8 @@ class LogWriter(ImuWriter):
 
     # ------------------------------------------------------------------ control
     def write_control_series(self, control: ControlSeries) -> None:
-        """Write the controller's commands and CPG phase (``/control/block``, exact rows)."""
+        """Write the controller's commands and CPG phase (``/control/block``, exact rows), and
+        the commands as ``sensor_msgs/JointState`` (``/control/joint_commands``)."""
         self._check_open()
         control.validate("write_control_series")
         legs = control.phase_rad.shape[1]
@@ -318,6 +320,12 @@ class LogWriter(ImuWriter):
                 spec,
                 rows[i0 : i0 + self.truth_block_rows],
             )
+        # The commanded positions also as standard messages, one per frame, for viewers.
+        layout = joint_state_layout(T.FRAME_BODY, tuple(control.servo_names))
+        t_ns = seconds_to_ns(control.t_s)
+        rec = layout.empty(len(control), t_ns)
+        rec["position"] = control.command_rad
+        self._emit(T.CONTROL_JOINTS, T.TOPIC_TYPES[T.CONTROL_JOINTS], t_ns, rec.tobytes())
 
     def write_leg_sensors(self, legs: LegSensorSeries) -> None:
         """Write measured joint angles and foot touch flags (``/legs/block``, exact rows; only
