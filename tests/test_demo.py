@@ -52,8 +52,15 @@ def test_demo_writes_log_report_and_figures(tmp_path, capsys: pytest.CaptureFixt
         assert (out / "figures" / png).read_bytes()[:4] == b"\x89PNG"
     log = read_log(out / "trot.mcap")
     assert log.truth is not None and log.imu is not None and log.mocap is not None
-    assert {"ekf", "gyro_only"} <= set(log.estimates)
+    assert {"ekf", "gyro_only", "legged_soft_mount"} <= set(log.estimates)
     assert len(log.estimates["ekf"]) == len(log.imu)
+    # Beyond the report: the legged filter's speed does not drift as the integration's does
+    # (3 s demo, seed 1: 0.45 m/s off at the end by integration).
+    assert log.control is not None and log.estimates["legged_soft_mount"].v_w_mps is not None
+    assert h["legged_speed_error_end_mps"] < 0.25 * h["speed_error_end_mps"]
+    assert h["legged_forward_rmse_mps"] < 0.2 and h["legged_up_rmse_mps"] < 0.2
+    assert h["legged_pitch_rmse_deg"] < h["ekf_pitch_rmse_deg"]
+    assert "Beyond the report" in md and "| legged filter (`legged_soft_mount`) |" in md
 
 
 def test_demo_rejects_bad_duration(tmp_path, capsys) -> None:

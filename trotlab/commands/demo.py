@@ -68,6 +68,11 @@ def _handler(args: argparse.Namespace) -> int:
         + ", ".join(f"{k} {v:.2f}" for k, v in h.fwd_acc_corr.items())
     )
     print(f"speed by integration: {h.speed_error_end_mps:.2f} m/s off at the end")
+    print(
+        f"beyond the report, legged filter: speed RMSE forward {h.legged_forward_rmse_mps:.3f} "
+        f"up {h.legged_up_rmse_mps:.3f} m/s, {h.legged_speed_error_end_mps:.2f} m/s off at the "
+        f"end; roll {h.legged_roll_rmse_deg:.2f}° pitch {h.legged_pitch_rmse_deg:.2f}°"
+    )
     print(f"time:    {h.wall_time_s:.1f} s")
     return 0
 

@@ -7,10 +7,13 @@ Steps (each reported to ``progress``):
    (:func:`sim.sensors.simulate_sensors`);
 3. run the estimators on the raw IMU series as a new user would (no calibration file): the
    attitude EKF, gyro-only integration, gravity compensation, the locomotion-model Kalman
-   filter with its low-pass and median baselines, and speed by integration; score them
-   against the simulator's truth (:mod:`estimation.evaluation`);
-4. write one MCAP log with IMU, MoCap, truth and the estimates (``/estimate/ekf``,
-   ``/estimate/gyro_only``), which ``trotlab render`` turns into a video;
+   filter with its low-pass and median baselines, and speed by integration (the report's
+   chain); then, beyond the report, the legged-inertial filter (``legged_soft_mount``: the
+   IMU plus the controller's commands and CPG phase, tuned for the robot's Velcro-mounted
+   IMU); score them against the simulator's truth (:mod:`estimation.evaluation`);
+4. write one MCAP log with IMU, MoCap, truth, the controller's commands and the estimates
+   (``/estimate/ekf``, ``/estimate/gyro_only``, ``/estimate/legged_soft_mount``), which
+   ``trotlab render`` turns into a video and ``trotlab evaluate`` scores;
 5. draw three figures and write ``report.md`` / ``report.html`` with the headline numbers.
 """
 
@@ -26,8 +29,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from estimation.conventions import quat_to_euler
 from estimation.ekf_attitude import AttitudeEkfParams
 from estimation.errors import InputError
+from estimation.estimators.legged import LeggedEstimator
 from estimation.evaluation import (
     MOCAP_LOWPASS_HZ,
     SignalScores,
@@ -38,9 +43,13 @@ from estimation.evaluation import (
     score_attitude,
     truth_reference,
 )
+from estimation.evaluation.speed import forward_up_speed, score_speed, truth_speed_reference
 from estimation.kf_locomotion import mean_peak_amplitude
+from estimation.legged.params import LeggedEkfParams
+from estimation.legged.results import LeggedResults
 from estimation.logio import LogWriter
 from estimation.signal import fill_gaps
+from sim.control_replay import control_series
 from sim.scenarios import run_scenario
 from sim.sensors import run_metadata, simulate_sensors
 
@@ -87,6 +96,11 @@ class DemoHeadline:
         fwd_acc_unfiltered: the unfiltered signal's scores.
         imu: the IMU setting.
         speed_error_end_mps: |integrated − true| forward speed at the end.
+        legged_forward_rmse_mps, legged_up_rmse_mps: the legged filter's forward and up speed
+            RMSE against the trunk, from the gait start.
+        legged_speed_error_end_mps: |its forward speed − the true one| at the end.
+        legged_roll_rmse_deg, legged_pitch_rmse_deg: its trunk roll/pitch RMSE, from the gait
+            start.
         wall_time_s: wall-clock time of the whole demo.
     """
 
@@ -105,6 +119,11 @@ class DemoHeadline:
     fwd_acc_unfiltered: SignalScores
     imu: ImuSetting
     speed_error_end_mps: float
+    legged_forward_rmse_mps: float
+    legged_up_rmse_mps: float
+    legged_speed_error_end_mps: float
+    legged_roll_rmse_deg: float
+    legged_pitch_rmse_deg: float
     wall_time_s: float
 
 
@@ -134,6 +153,12 @@ class _Estimates:
     v_true_fwd: FloatArray
     v_int: FloatArray
     seg: NDArray[np.bool_]
+    legged: LeggedResults
+    legged_t: FloatArray  # the instants the legged rows describe
+    stand_s: float
+
+
+LEGGED_NAME = "legged_soft_mount"  # the demo robot's IMU is on the Velcro pad
 
 
 def _output_dir(out_dir: str | Path, duration_s: float) -> Path:
@@ -151,8 +176,18 @@ def _output_dir(out_dir: str | Path, duration_s: float) -> Path:
     return out
 
 
+def _legged(result: Any, imu: Any) -> tuple[LeggedResults, FloatArray]:
+    """The legged filter on the IMU and the replayed controller; its rows' instants."""
+    control = control_series(result)
+    assert control is not None  # cheetah_run is a trot
+    est = LeggedEstimator(control, LeggedEkfParams.soft_mount(), name=LEGGED_NAME)
+    out = est.run_results(imu)
+    return out, np.where(np.isfinite(out.t_s), out.t_s, imu.t_s)
+
+
 def _estimate(result: Any, imu: Any, ekf: AttitudeEkfParams) -> _Estimates:
-    """EKF, gyro-only, gravity compensation, filters and speed on the raw IMU series."""
+    """EKF, gyro-only, gravity compensation, filters and speed on the raw IMU series; the
+    legged filter."""
     t = imu.t_s
     gyro, acc = fill_gaps(imu.gyro_rad_s), fill_gaps(imu.accel_mps2)
     stand_s, gait_hz = float(result.preset.cpg.stand_s), float(result.preset.cpg.frequency_hz)
@@ -172,6 +207,7 @@ def _estimate(result: Any, imu: Any, ekf: AttitudeEkfParams) -> _Estimates:
     k0 = int(np.argmax(seg))
     v_int = np.full(len(t), np.nan)
     v_int[k0:] = speed_by_integration(t[k0:], filtered["kalman"][k0:], 0.0)
+    legged, legged_t = _legged(result, imu)
     return _Estimates(
         t=t,
         q_ekf=q_ekf,
@@ -183,7 +219,29 @@ def _estimate(result: Any, imu: Any, ekf: AttitudeEkfParams) -> _Estimates:
         v_true_fwd=forward_up(truth.v_s_mps)[0],
         v_int=v_int,
         seg=seg,
+        legged=legged,
+        legged_t=legged_t,
+        stand_s=stand_s,
     )
+
+
+def _legged_scores(result: Any, e: _Estimates) -> dict[str, float]:
+    """The legged filter against the trunk's truth at its own instants, from the gait start."""
+    ref = truth_speed_reference(result.truth)
+    v_ref, q_ref = ref.at(e.legged_t)
+    keep = (e.legged_t >= e.stand_s) & np.all(np.isfinite(e.legged.v_w_mps), axis=1)
+    sp = score_speed(e.legged_t, e.legged.v_w_mps, e.legged.q_wb, v_ref, q_ref, mask=keep)
+    fwd, _ = forward_up_speed(e.legged.v_w_mps[-1:], e.legged.q_wb[-1:])
+    true_fwd, _ = forward_up_speed(v_ref[-1:], q_ref[-1:])
+    err = quat_to_euler(e.legged.q_wb[keep]) - quat_to_euler(q_ref[keep])
+    err = np.degrees((err + np.pi) % (2.0 * np.pi) - np.pi)
+    return {
+        "legged_forward_rmse_mps": sp.forward_speed_rmse_mps,
+        "legged_up_rmse_mps": sp.up_speed_rmse_mps,
+        "legged_speed_error_end_mps": float(abs(fwd[0] - true_fwd[0])),
+        "legged_roll_rmse_deg": float(np.sqrt(np.mean(err[:, 2] ** 2))),
+        "legged_pitch_rmse_deg": float(np.sqrt(np.mean(err[:, 1] ** 2))),
+    }
 
 
 def _headline(result: Any, sensors: Any, e: _Estimates, seed: int, duration_s: float,
@@ -208,11 +266,14 @@ def _headline(result: Any, sensors: Any, e: _Estimates, seed: int, duration_s: f
         fwd_acc_unfiltered=SignalScores.of(e.fwd[e.seg], e.acc_true_fwd[e.seg]),
         imu=ImuSetting(p.name, float(p.rate_hz), int(p.gyro.range_dps), float(p.gyro.dlpf_hz)),
         speed_error_end_mps=float(abs(e.v_int[-1] - e.v_true_fwd[-1])),
+        **_legged_scores(result, e),
         wall_time_s=time.perf_counter() - t_wall,
     )
 
 
-def _figures(fig_dir: Path, e: _Estimates) -> dict[str, Path]:
+def _figures(fig_dir: Path, e: _Estimates, truth: Any) -> dict[str, Path]:
+    true_fwd = (truth.t_s, forward_up_speed(truth.v_w_mps, truth.q_wb)[0])
+    legged_fwd = (e.legged_t, forward_up_speed(e.legged.v_w_mps, e.legged.q_wb)[0])
     angles = {
         "truth": body_angles_deg(e.q_true)[:, :2],
         "EKF": body_angles_deg(e.q_ekf)[:, :2],
@@ -223,7 +284,8 @@ def _figures(fig_dir: Path, e: _Estimates) -> dict[str, Path]:
                                           "Trunk roll and pitch: truth, EKF, gyro alone", "truth"),
         "accel": figures.plot_accel_filters(fig_dir / "forward_accel.png", e.t, e.acc_true_fwd,
                                             {"unfiltered": e.fwd, **e.filtered}, ref_label="truth"),
-        "speed": figures.plot_speed(fig_dir / "speed.png", e.t, e.v_int, None, e.v_true_fwd),
+        "speed": figures.plot_speed_beyond(fig_dir / "speed.png", e.t, e.v_int, true_fwd,
+                                           {LEGGED_NAME: legged_fwd}),
     }  # fmt: skip
 
 
@@ -231,14 +293,24 @@ def _write_log(
     path: Path, result: Any, sensors: Any, e: _Estimates, ekf: AttitudeEkfParams
 ) -> Path:
     meta = run_metadata(result, sensors)  # as `trotlab simulate` writes it: true mounting too
-    meta["estimators"] = {"ekf": ekf.to_dict(), "gyro_only": {"bias_rad_s": [0.0, 0.0, 0.0]}}
+    meta["estimators"] = {
+        "ekf": ekf.to_dict(),
+        "gyro_only": {"bias_rad_s": [0.0, 0.0, 0.0]},
+        LEGGED_NAME: {"params": LeggedEkfParams.soft_mount().to_dict(), "own_instants": True},
+    }
+    control = control_series(result)
     with LogWriter(path, metadata=meta) as w:
         w.write_imu_series(sensors.imu.imu, sensors.imu.raw)
         if sensors.mocap is not None:
             w.write_mocap_series(sensors.mocap.mocap)
         w.write_truth_series(result.truth)
+        if control is not None:
+            w.write_control_series(control)
         w.write_estimate_series("ekf", e.t, e.q_ekf)
         w.write_estimate_series("gyro_only", e.t, e.q_gyro)
+        w.write_estimate_series(
+            LEGGED_NAME, e.legged_t, e.legged.q_ws, p_w_m=e.legged.p_w_m, v_w_mps=e.legged.v_w_mps
+        )
     return path
 
 
@@ -273,7 +345,7 @@ def run_demo(
     tick(DEMO_STEPS[3])
     log_path = _write_log(out / "trot.mcap", result, sensors, est, ekf)
     tick(DEMO_STEPS[4])
-    figs = _figures(out / "figures", est)
+    figs = _figures(out / "figures", est, result.truth)
     headline = _headline(result, sensors, est, seed, duration_s, t_wall)
     rel = {k: str(p.relative_to(out)) for k, p in figs.items()}
     md, page = write_report(out, demo_blocks(headline, rel, log_path.name), "trotlab demo")

@@ -12,7 +12,7 @@ __all__ = ["demo_blocks"]
 _CAPTIONS = {
     "attitude": "Roll and pitch: truth, EKF, gyro alone",
     "accel": "Forward acceleration: truth and the IMU with each filter",
-    "speed": "Forward speed by integration vs truth",
+    "speed": "Forward speed: the report's integration and the legged filter vs truth",
 }
 
 
@@ -24,8 +24,11 @@ def _tables(h: Any) -> tuple[Table, Table]:
         rows=(
             ("attitude EKF", fmt(h.ekf_roll_rmse_deg, 2), fmt(h.ekf_pitch_rmse_deg, 2)),
             ("gyro only", fmt(h.gyro_only_roll_rmse_deg, 2), fmt(h.gyro_only_pitch_rmse_deg, 2)),
+            ("legged filter (`legged_soft_mount`)", fmt(h.legged_roll_rmse_deg, 2),
+             fmt(h.legged_pitch_rmse_deg, 2)),
         ),
-    )
+        note="The legged filter from the gait start, at the instants its rows describe.",
+    )  # fmt: skip
     raw = h.fwd_acc_unfiltered
     acc = Table(
         key="accel",
@@ -58,7 +61,8 @@ def demo_blocks(h: Any, fig_rel: Mapping[str, str], log_name: str) -> list[Block
         ),
         Block(
             "p",
-            f"Log: `{log_name}` (IMU, MoCap, truth, `/estimate/ekf`, `/estimate/gyro_only`); "
+            f"Log: `{log_name}` (IMU, MoCap, truth, the controller's commands, `/estimate/ekf`, "
+            "`/estimate/gyro_only`, `/estimate/legged_soft_mount`); "
             f"play it with `trotlab render {log_name} -o trot.mp4`. Full reproduction of "
             "the 2012 report: `trotlab reproduce -o DIR`.",
         ),
@@ -78,6 +82,14 @@ def demo_blocks(h: Any, fig_rel: Mapping[str, str], log_name: str) -> list[Block
             f"Speed integrated from the Kalman-filtered acceleration ends "
             f"{h.speed_error_end_mps:.2f} m/s away from the true speed (it drifts, as the "
             "report found).",
+        ),
+        Block(
+            "p",
+            "Beyond the report: the legged-inertial filter (`legged_soft_mount`) adds what the "
+            "robot knows, the servo commands and the CPG phase, to the same IMU samples. Its "
+            f"trunk speed is off by {h.legged_forward_rmse_mps:.3f} m/s RMS forward and "
+            f"{h.legged_up_rmse_mps:.3f} m/s up, and {h.legged_speed_error_end_mps:.2f} m/s at "
+            "the end: it does not drift. `docs/LEGGED.md` says what limits it.",
         ),
     ]
     b += [Block("img", cap, src=fig_rel[k]) for k, cap in _CAPTIONS.items() if k in fig_rel]
