@@ -61,6 +61,9 @@ def test_demo_writes_log_report_and_figures(tmp_path, capsys: pytest.CaptureFixt
     assert h["legged_forward_rmse_mps"] < 0.2 and h["legged_up_rmse_mps"] < 0.2
     assert h["legged_pitch_rmse_deg"] < h["ekf_pitch_rmse_deg"]
     assert "Beyond the report" in md and "| legged filter (`legged_soft_mount`) |" in md
+    from estimation.evaluation.log import own_instants
+
+    assert own_instants(log, "legged_soft_mount") and not own_instants(log, "ekf")
 
 
 def test_demo_rejects_bad_duration(tmp_path, capsys) -> None:

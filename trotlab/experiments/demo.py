@@ -293,10 +293,11 @@ def _write_log(
     path: Path, result: Any, sensors: Any, e: _Estimates, ekf: AttitudeEkfParams
 ) -> Path:
     meta = run_metadata(result, sensors)  # as `trotlab simulate` writes it: true mounting too
-    meta["estimators"] = {
-        "ekf": ekf.to_dict(),
-        "gyro_only": {"bias_rad_s": [0.0, 0.0, 0.0]},
-        LEGGED_NAME: {"params": LeggedEkfParams.soft_mount().to_dict(), "own_instants": True},
+    meta["estimators"] = {"ekf": ekf.to_dict(), "gyro_only": {"bias_rad_s": [0.0, 0.0, 0.0]}}
+    # As `trotlab estimate` records it: the rows describe their own instants, so `evaluate`
+    # takes the reference there (not at the gyro's lag).
+    meta["estimates"] = {
+        LEGGED_NAME: {"params": LeggedEkfParams.soft_mount().to_dict(), "own_instants": True}
     }
     control = control_series(result)
     with LogWriter(path, metadata=meta) as w:
