@@ -29,7 +29,7 @@ from ..legged.description import RobotDescription, load_robot_description
 from ..legged.filter import LeggedEkf
 from ..legged.inputs import leg_inputs_from_commands, leg_inputs_from_encoders
 from ..legged.joints import DeflectionProfile
-from ..legged.params import LeggedEkfParams
+from ..legged.params import SOFT_MOUNT_ACCEL, LeggedEkfParams
 from ..legged.results import LeggedResults
 from ..logio.topics import CONTROL_BLOCK, LEGS_BLOCK
 from ..types import ControlSeries, ImuSeries, LegSensorSeries
@@ -97,11 +97,7 @@ def tuning_for(legs: LegSensorSeries | None, soft_mount: bool = False) -> Legged
     :meth:`LeggedEkfParams.soft_mount`'s accelerometer changes (on the encoder tuning its
     bias random walk and white noise only: the encoders' flat ground is already tight)."""
     if legs is not None and legs.joint_pos_rad is not None:
-        if soft_mount:
-            return LeggedEkfParams.encoders(
-                accel_bias_rw_mps2_sqrt_s=0.3, accel_noise_mps2_sqrt_hz=0.1
-            )
-        return LeggedEkfParams.encoders()
+        return LeggedEkfParams.encoders(**(SOFT_MOUNT_ACCEL if soft_mount else {}))
     return LeggedEkfParams.soft_mount() if soft_mount else LeggedEkfParams()
 
 

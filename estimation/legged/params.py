@@ -19,7 +19,14 @@ from numpy.typing import NDArray
 
 from ..errors import InputError
 
-__all__ = ["PARAM_INDEX", "LeggedEkfParams", "lowpass_group_delay_s"]
+__all__ = ["PARAM_INDEX", "SOFT_MOUNT_ACCEL", "LeggedEkfParams", "lowpass_group_delay_s"]
+
+SOFT_MOUNT_ACCEL: dict[str, float] = {
+    "accel_bias_rw_mps2_sqrt_s": 0.3,
+    "accel_noise_mps2_sqrt_hz": 0.1,
+}
+"""The accelerometer noise of an IMU on a compliant mount (:meth:`LeggedEkfParams.soft_mount`;
+with encoders it is applied to :meth:`LeggedEkfParams.encoders`)."""
 
 
 def lowpass_group_delay_s(cutoff_hz: float) -> float:
@@ -233,11 +240,7 @@ class LeggedEkfParams:
         rigid mount the defaults are better (velocity NEES 80 % against 70–76 % with bias
         random walks of 0.03–0.3).
         """
-        base: dict[str, float] = {
-            "accel_bias_rw_mps2_sqrt_s": 0.3,
-            "accel_noise_mps2_sqrt_hz": 0.1,
-            "flat_ground_m": 0.005,
-        }
+        base: dict[str, float] = {**SOFT_MOUNT_ACCEL, "flat_ground_m": 0.005}
         base.update(overrides)
         return cls(**base)
 
