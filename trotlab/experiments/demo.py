@@ -29,7 +29,6 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from estimation.conventions import quat_to_euler
 from estimation.ekf_attitude import AttitudeEkfParams
 from estimation.errors import InputError
 from estimation.estimators.legged import LeggedEstimator
@@ -43,7 +42,7 @@ from estimation.evaluation import (
     score_attitude,
     truth_reference,
 )
-from estimation.evaluation.speed import forward_up_speed, score_speed, truth_speed_reference
+from estimation.evaluation.speed import forward_up_speed
 from estimation.kf_locomotion import mean_peak_amplitude
 from estimation.legged.params import LeggedEkfParams
 from estimation.legged.results import LeggedResults
@@ -65,6 +64,7 @@ from .chain import (
 )
 from .demo_report import demo_blocks
 from .document import write_report
+from .legged_scores import row_instants, score_legged
 
 __all__ = ["DEMO_STEPS", "DemoHeadline", "DemoResult", "run_demo"]
 
@@ -182,7 +182,7 @@ def _legged(result: Any, imu: Any) -> tuple[LeggedResults, FloatArray]:
     assert control is not None  # cheetah_run is a trot
     est = LeggedEstimator(control, LeggedEkfParams.soft_mount(), name=LEGGED_NAME)
     out = est.run_results(imu)
-    return out, np.where(np.isfinite(out.t_s), out.t_s, imu.t_s)
+    return out, row_instants(out, imu.t_s)
 
 
 def _estimate(result: Any, imu: Any, ekf: AttitudeEkfParams) -> _Estimates:
@@ -227,20 +227,13 @@ def _estimate(result: Any, imu: Any, ekf: AttitudeEkfParams) -> _Estimates:
 
 def _legged_scores(result: Any, e: _Estimates) -> dict[str, float]:
     """The legged filter against the trunk's truth at its own instants, from the gait start."""
-    ref = truth_speed_reference(result.truth)
-    v_ref, q_ref = ref.at(e.legged_t)
-    keep = (e.legged_t >= e.stand_s) & np.all(np.isfinite(e.legged.v_w_mps), axis=1)
-    sp = score_speed(e.legged_t, e.legged.v_w_mps, e.legged.q_wb, v_ref, q_ref, mask=keep)
-    fwd, _ = forward_up_speed(e.legged.v_w_mps[-1:], e.legged.q_wb[-1:])
-    true_fwd, _ = forward_up_speed(v_ref[-1:], q_ref[-1:])
-    err = quat_to_euler(e.legged.q_wb[keep]) - quat_to_euler(q_ref[keep])
-    err = np.degrees((err + np.pi) % (2.0 * np.pi) - np.pi)
+    sc = score_legged(e.legged, e.legged_t, result.truth, e.stand_s)
     return {
-        "legged_forward_rmse_mps": sp.forward_speed_rmse_mps,
-        "legged_up_rmse_mps": sp.up_speed_rmse_mps,
-        "legged_speed_error_end_mps": float(abs(fwd[0] - true_fwd[0])),
-        "legged_roll_rmse_deg": float(np.sqrt(np.mean(err[:, 2] ** 2))),
-        "legged_pitch_rmse_deg": float(np.sqrt(np.mean(err[:, 1] ** 2))),
+        "legged_forward_rmse_mps": sc.forward_speed_rmse_mps,
+        "legged_up_rmse_mps": sc.up_speed_rmse_mps,
+        "legged_speed_error_end_mps": sc.end_error_mps,
+        "legged_roll_rmse_deg": sc.roll_rmse_deg,
+        "legged_pitch_rmse_deg": sc.pitch_rmse_deg,
     }
 
 

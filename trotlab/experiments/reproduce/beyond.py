@@ -25,11 +25,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from estimation.conventions import quat_to_euler
 from estimation.estimators.legged import LeggedEstimator
-from estimation.evaluation.speed import forward_up_speed, score_speed, truth_speed_reference
+from estimation.evaluation.speed import forward_up_speed, truth_speed_reference
 from estimation.legged.params import LeggedEkfParams
 
+from ..legged_scores import row_instants, score_legged
 from .cheetah import CheetahAnalysis
 from .simulate import SimRun
 
@@ -100,12 +100,6 @@ class BeyondTraces:
     legged: dict[str, tuple[FloatArray, FloatArray]]
 
 
-def _angle_rmse_deg(q_wb: FloatArray, q_ref: FloatArray) -> tuple[float, float]:
-    e = quat_to_euler(q_wb) - quat_to_euler(q_ref)
-    e = np.degrees((e + np.pi) % (2.0 * np.pi) - np.pi)
-    return float(np.sqrt(np.mean(e[:, 2] ** 2))), float(np.sqrt(np.mean(e[:, 1] ** 2)))
-
-
 def _report_row(run: SimRun, cheetah: CheetahAnalysis) -> BeyondRow:
     tr, res = cheetah.traces, cheetah.result
     t = tr.t_s
@@ -132,29 +126,25 @@ def analyse_beyond(run: SimRun, cheetah: CheetahAnalysis) -> tuple[BeyondResult,
     """
     if run.control is None:
         raise ValueError(f"{run.name} has no controller log: the legged filter needs one")
-    ref = truth_speed_reference(run.truth)
     rows = [_report_row(run, cheetah)]
     traces: dict[str, tuple[FloatArray, FloatArray]] = {}
     for name, params in BEYOND_ESTIMATORS:
         out = LeggedEstimator(run.control, params, name=name).run_results(run.imu)
-        t = np.where(np.isfinite(out.t_s), out.t_s, run.imu.t_s)
-        v_ref, q_ref = ref.at(t)
-        keep = (t >= run.stand_s) & np.all(np.isfinite(out.v_w_mps), axis=1)
-        sp = score_speed(t, out.v_w_mps, out.q_wb, v_ref, q_ref, mask=keep)
-        roll, pitch = _angle_rmse_deg(out.q_wb[keep], q_ref[keep])
-        fwd = score_speed(t[-1:], out.v_w_mps[-1:], out.q_wb[-1:], v_ref[-1:], q_ref[-1:])
+        t = row_instants(out, run.imu.t_s)
+        sc = score_legged(out, t, run.truth, run.stand_s)
         rows.append(
             BeyondRow(
                 estimator=name,
-                roll_rmse_deg=roll,
-                pitch_rmse_deg=pitch,
-                forward_speed_rmse_mps=sp.forward_speed_rmse_mps,
-                up_speed_rmse_mps=sp.up_speed_rmse_mps,
-                end_error_mps=abs(fwd.forward_speed_bias_mps),
-                distance_error_pct=sp.distance_error_pct,
+                roll_rmse_deg=sc.roll_rmse_deg,
+                pitch_rmse_deg=sc.pitch_rmse_deg,
+                forward_speed_rmse_mps=sc.forward_speed_rmse_mps,
+                up_speed_rmse_mps=sc.up_speed_rmse_mps,
+                end_error_mps=sc.end_error_mps,
+                distance_error_pct=sc.distance_error_pct,
             )
         )
         traces[name] = (t, forward_up_speed(out.v_w_mps, out.q_wb)[0])
+    ref = truth_speed_reference(run.truth)
     step = max(1, len(ref.t_s) // (4 * len(run.imu.t_s)))  # about 4 points per IMU sample
     t_true = ref.t_s[::step]
     v_true = forward_up_speed(ref.v_w_mps[::step], ref.q_wb[::step])[0]
