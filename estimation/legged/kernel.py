@@ -1021,6 +1021,69 @@ def _drift_screen(
 
 
 @numba.njit(cache=True, inline="always")
+def _mounting_block(
+    s: NDArray[np.float64],
+    leg: int,
+    u: NDArray[np.float64],
+    Rws: NDArray[np.float64],
+    inv_dt: float,
+    Hm: NDArray[np.float64],
+) -> None:
+    """A leg update's mounting block ``Hm`` (3, 2): −([u_k]× R_k − [u_{k−1}]× R_{k−1}) / Δt,
+    the sensor's x and y columns."""
+    ux = u[leg, 0]
+    uy = u[leg, 1]
+    uz = u[leg, 2]
+    px = s[S_PREV_U + 3 * leg]
+    py = s[S_PREV_U + 3 * leg + 1]
+    pz = s[S_PREV_U + 3 * leg + 2]
+    for c in range(2):
+        r0 = Rws[0, c]
+        r1 = Rws[1, c]
+        r2 = Rws[2, c]
+        q0 = s[S_PREV_R + c]
+        q1 = s[S_PREV_R + 3 + c]
+        q2 = s[S_PREV_R + 6 + c]
+        Hm[0, c] = -((uy * r2 - uz * r1) - (py * q2 - pz * q1)) * inv_dt
+        Hm[1, c] = -((uz * r0 - ux * r2) - (pz * q0 - px * q2)) * inv_dt
+        Hm[2, c] = -((ux * r1 - uy * r0) - (px * q1 - py * q0)) * inv_dt
+
+
+@numba.njit(cache=True, inline="always")
+def _leg_noise(
+    Rwb: NDArray[np.float64],
+    J: NDArray[np.float64],
+    ch: float,
+    ck: float,
+    slip2: float,
+    slipz2: float,
+    inv_w: float,
+    Rm: NDArray[np.float64],
+) -> None:
+    """A leg update's noise ``Rm`` (3, 3) = (R_wb J diag(ch, ck) Jᵀ R_wbᵀ + diag(σ_s², σ_s²,
+    σ_s,z²)) / w, ``J`` the leg's (3, 2) foot Jacobian (hip, knee), ``inv_w`` = 1 / trust."""
+    # a = R_wb J[:, hip], b = R_wb J[:, knee] (world), each computed once.
+    a0 = Rwb[0, 0] * J[0, 0] + Rwb[0, 1] * J[1, 0] + Rwb[0, 2] * J[2, 0]
+    a1 = Rwb[1, 0] * J[0, 0] + Rwb[1, 1] * J[1, 0] + Rwb[1, 2] * J[2, 0]
+    a2 = Rwb[2, 0] * J[0, 0] + Rwb[2, 1] * J[1, 0] + Rwb[2, 2] * J[2, 0]
+    b0 = Rwb[0, 0] * J[0, 1] + Rwb[0, 1] * J[1, 1] + Rwb[0, 2] * J[2, 1]
+    b1 = Rwb[1, 0] * J[0, 1] + Rwb[1, 1] * J[1, 1] + Rwb[1, 2] * J[2, 1]
+    b2 = Rwb[2, 0] * J[0, 1] + Rwb[2, 1] * J[1, 1] + Rwb[2, 2] * J[2, 1]
+    Rm[0, 0] = (ch * a0 * a0 + ck * b0 * b0 + slip2) * inv_w
+    Rm[1, 1] = (ch * a1 * a1 + ck * b1 * b1 + slip2) * inv_w
+    Rm[2, 2] = (ch * a2 * a2 + ck * b2 * b2 + slipz2) * inv_w
+    v = (ch * a0 * a1 + ck * b0 * b1) * inv_w
+    Rm[0, 1] = v
+    Rm[1, 0] = v
+    v = (ch * a0 * a2 + ck * b0 * b2) * inv_w
+    Rm[0, 2] = v
+    Rm[2, 0] = v
+    v = (ch * a1 * a2 + ck * b1 * b2) * inv_w
+    Rm[1, 2] = v
+    Rm[2, 1] = v
+
+
+@numba.njit(cache=True, inline="always")
 def _fuse_legs(
     s: NDArray[np.float64],
     P: NDArray[np.float64],
@@ -1076,45 +1139,8 @@ def _fuse_legs(
                 vbar[i] = dr[32 + 3 * leg + i]
         else:
             _leg_innovation(s, legs, leg, u, Wf, roll, inv_dt, dt, mx, my, mz, vbar, y)
-        # Mounting block: −([u_k]× R_k − [u_{k−1}]× R_{k−1}) / Δt, sensor x and y columns.
-        ux = u[leg, 0]
-        uy = u[leg, 1]
-        uz = u[leg, 2]
-        px = s[S_PREV_U + 3 * leg]
-        py = s[S_PREV_U + 3 * leg + 1]
-        pz = s[S_PREV_U + 3 * leg + 2]
-        for c in range(2):
-            r0 = Rws[0, c]
-            r1 = Rws[1, c]
-            r2 = Rws[2, c]
-            q0 = s[S_PREV_R + c]
-            q1 = s[S_PREV_R + 3 + c]
-            q2 = s[S_PREV_R + 6 + c]
-            Hm[0, c] = -((uy * r2 - uz * r1) - (py * q2 - pz * q1)) * inv_dt
-            Hm[1, c] = -((uz * r0 - ux * r2) - (pz * q0 - px * q2)) * inv_dt
-            Hm[2, c] = -((ux * r1 - uy * r0) - (px * q1 - py * q0)) * inv_dt
-        # R = (R_wb J diag(ch, ck) Jᵀ R_wbᵀ + diag(σ_s², σ_s², σ_s,z²)) / w
-        inv_w = 1.0 / trust[leg]
-        # a = R_wb J[:, hip], b = R_wb J[:, knee] (world), each computed once.
-        J = Jc[leg]
-        a0 = Rwb[0, 0] * J[0, 0] + Rwb[0, 1] * J[1, 0] + Rwb[0, 2] * J[2, 0]
-        a1 = Rwb[1, 0] * J[0, 0] + Rwb[1, 1] * J[1, 0] + Rwb[1, 2] * J[2, 0]
-        a2 = Rwb[2, 0] * J[0, 0] + Rwb[2, 1] * J[1, 0] + Rwb[2, 2] * J[2, 0]
-        b0 = Rwb[0, 0] * J[0, 1] + Rwb[0, 1] * J[1, 1] + Rwb[0, 2] * J[2, 1]
-        b1 = Rwb[1, 0] * J[0, 1] + Rwb[1, 1] * J[1, 1] + Rwb[1, 2] * J[2, 1]
-        b2 = Rwb[2, 0] * J[0, 1] + Rwb[2, 1] * J[1, 1] + Rwb[2, 2] * J[2, 1]
-        Rm[0, 0] = (ch * a0 * a0 + ck * b0 * b0 + slip2) * inv_w
-        Rm[1, 1] = (ch * a1 * a1 + ck * b1 * b1 + slip2) * inv_w
-        Rm[2, 2] = (ch * a2 * a2 + ck * b2 * b2 + slipz2) * inv_w
-        v = (ch * a0 * a1 + ck * b0 * b1) * inv_w
-        Rm[0, 1] = v
-        Rm[1, 0] = v
-        v = (ch * a0 * a2 + ck * b0 * b2) * inv_w
-        Rm[0, 2] = v
-        Rm[2, 0] = v
-        v = (ch * a1 * a2 + ck * b1 * b2) * inv_w
-        Rm[1, 2] = v
-        Rm[2, 1] = v
+        _mounting_block(s, leg, u, Rws, inv_dt, Hm)
+        _leg_noise(Rwb, Jc[leg], ch, ck, slip2, slipz2, 1.0 / trust[leg], Rm)
         nis, accepted = _leg_update(P, dx, vbar, y, Rm, Hm, prm[_P_GATE], PHt, est_mu)
         out[O_NIS + leg] = nis
         if accepted:
@@ -1333,6 +1359,49 @@ def _start(
 
 
 @numba.njit(cache=True, inline="always")
+def _gap_restart(
+    s: NDArray[np.float64],
+    P: NDArray[np.float64],
+    prm: NDArray[np.float64],
+    acc: NDArray[np.float64],
+    acc_ok: bool,
+    wm: NDArray[np.float64],
+    Rws: NDArray[np.float64],
+) -> None:
+    """After a step too long to integrate: :func:`_gap_reset`, then the previous world
+    acceleration and specific force from this sample (when usable) and its midpoint rate."""
+    _gap_reset(s, P, prm)
+    if acc_ok:
+        _rot(s[0:4], Rws)
+        ax, ay, az = _world_accel(s, Rws, acc[0], acc[1], acc[2])
+        s[S_ACC] = ax
+        s[S_ACC + 1] = ay
+        s[S_ACC + 2] = az - _G
+        for i in range(3):
+            s[S_FPREV + i] = acc[i]
+    for i in range(3):
+        s[S_WMID + i] = wm[i]
+
+
+@numba.njit(cache=True, inline="always")
+def _mounting_mode(
+    s: NDArray[np.float64], P: NDArray[np.float64], prm: NDArray[np.float64], ok: NDArray[np.bool_]
+) -> bool:
+    """Whether the mounting is estimated on this sample (at least ``mounting_min_legs`` legs
+    usable); entering the frozen mode zeroes its cross-covariances (:func:`_freeze_mounting`)."""
+    n_ok = 0
+    for leg in range(N_LEGS):
+        n_ok += 1 if ok[leg] else 0
+    est_mu = n_ok >= prm[_P_MUMIN]
+    if not est_mu and s[S_MU_FROZEN] == 0.0:
+        _freeze_mounting(P)
+        s[S_MU_FROZEN] = 1.0
+    elif est_mu:
+        s[S_MU_FROZEN] = 0.0
+    return est_mu
+
+
+@numba.njit(cache=True, inline="always")
 def _step(
     s: NDArray[np.float64],
     P: NDArray[np.float64],
@@ -1448,17 +1517,7 @@ def _step(
             s[S_TAU] = tau
             if dtau > prm[_P_DTMAX]:
                 flags |= FLAG_GAP_RESET
-                _gap_reset(s, P, prm)
-                if acc_ok:
-                    _rot(s[0:4], Rws)
-                    ax, ay, az = _world_accel(s, Rws, acc[0], acc[1], acc[2])
-                    s[S_ACC] = ax
-                    s[S_ACC + 1] = ay
-                    s[S_ACC + 2] = az - _G
-                    for i in range(3):
-                        s[S_FPREV + i] = acc[i]
-                for i in range(3):
-                    s[S_WMID + i] = wm[i]
+                _gap_restart(s, P, prm, acc, acc_ok, wm, Rws)
             else:
                 fl = 0
                 mx, my, mz = _predict(s, P, prm, w, wm, acc, acc_ok, g_sat, dtau, Rws, fw, gcol)
@@ -1474,15 +1533,7 @@ def _step(
                         ok[leg] = False
                 for i in range(N_ERR):
                     dx[i] = 0.0
-                n_ok = 0
-                for leg in range(N_LEGS):
-                    n_ok += 1 if ok[leg] else 0
-                est_mu = n_ok >= prm[_P_MUMIN]
-                if not est_mu and s[S_MU_FROZEN] == 0.0:
-                    _freeze_mounting(P)
-                    s[S_MU_FROZEN] = 1.0
-                elif est_mu:
-                    s[S_MU_FROZEN] = 0.0
+                est_mu = _mounting_mode(s, P, prm, ok)
                 used, rejected = _fuse_legs(
                     s, P, prm, legs, wl, dtau, mx, my, mz, Rws, Rwb, Jc, u, Wf, ok, dx, vbar, y,
                     Rm, Hm, PHt, out, est_mu, V[n + 26 : n + 70],
